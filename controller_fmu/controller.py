@@ -1,0 +1,166 @@
+"""Runtime of the sampled pointing controller: Kalman current estimator + LQR with integral.
+
+Pure Python (standard library only); one :meth:`PointingController.sample`
+per sample period ``T``.  The equations are in ``README.md`` and
+:mod:`controller_fmu.design`.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Dict, List
+
+from .design import ControllerDesign, Gains, design
+from .errors import InputError
+
+_STATE_FLOATS = ("integral", "command", "attach_point_state", "attitude_prior", "innovation")
+
+
+class PointingController:
+    """The paper's digital controller, one sample at a time.
+
+    At sample ``n``, with measurement ``y = y_n`` (rad):
+
+    1. Time update from sample ``n-1`` (the attach point ``r(n-1)`` and the
+       command ``u(n-1)`` held since then)::
+
+           x̄_e(n) = Φ_ee x̂_e(n-1) + φ_er r(n-1) + γ_e u(n-1),
+
+       ``x_e = [q, q̇, d]``.  At the first sample ``x̄_e(0) = [y_0, 0, 0]``:
+       the attitude starts at the measurement, the rate at zero and the mass
+       center at its assumed location.
+    2. Measurement update: ``m = y - q̄(n)``, ``x̂_e(n) = x̄_e(n) + L m``.
+    3. Integral, paper Eq. (5): ``e_n = e_{n-1} + T y_n``.
+    4. Attach point: ``r_n = u_{n-1}`` (the stepper has reached the previous
+       command; 0 before the first command).
+    5. Command: ``u_n = -(K1 q̂ + K2 q̂̇ + K3 e_n + K4 r_n)``, m, relative to
+       the assumed mass center.
+
+    Parameters
+    ----------
+    params : ControllerDesign
+        Design parameters; the gains are computed here (:func:`design`).
+
+    Attributes
+    ----------
+    params : ControllerDesign
+    gains : Gains
+    command : float
+        ``u_n``, commanded attach point, m.
+    attitude_prior : float
+        ``q̄(n)``, attitude predicted before the measurement, rad.
+    innovation : float
+        ``m(n) = y_n - q̄(n)``, rad.
+    integral : float
+        ``e_n``, rad s.
+    attach_point_state : float
+        ``r_n``, attach point at this sample, m.
+    sample_count : int
+        Samples taken.
+    attitude_estimate, rate_estimate, cm_estimate : float
+        ``q̂`` (rad), ``q̂̇`` (rad/s) and the mass-center offset ``ĉ = -d̂`` (m).
+    """
+
+    def __init__(self, params: ControllerDesign) -> None:
+        self.params = params
+        self.gains: Gains = design(params)
+        self._estimate: List[float] = [0.0, 0.0, 0.0]
+        self.integral = 0.0
+        self.command = 0.0
+        self.attach_point_state = 0.0
+        self.attitude_prior = 0.0
+        self.innovation = 0.0
+        self.sample_count = 0
+
+    @property
+    def attitude_estimate(self) -> float:
+        """``q̂``, rad."""
+        return self._estimate[0]
+
+    @property
+    def rate_estimate(self) -> float:
+        """``q̂̇``, rad/s."""
+        return self._estimate[1]
+
+    @property
+    def cm_estimate(self) -> float:
+        """``ĉ = -d̂``, m: estimated actual mass center relative to the assumed one."""
+        return 0.0 - self._estimate[2]  # not -d̂: an unestimated offset reads +0.0, not -0.0
+
+    def sample(self, measurement: float) -> float:
+        """Take measurement ``y_n`` (rad) and return the command ``u_n`` (m).
+
+        Raises
+        ------
+        InputError
+            If ``measurement`` is not a finite real number.
+        """
+        if isinstance(measurement, bool) or not isinstance(measurement, numbers.Real) \
+                or not math.isfinite(measurement):
+            raise InputError(f"measurement = {measurement!r} rad: must be a finite real number")
+        y = float(measurement)
+        gains = self.gains
+        if self.sample_count == 0:
+            prior = [y, 0.0, 0.0]
+        else:
+            previous_attach_point, previous_command = self.attach_point_state, self.command
+            prior = [
+                sum(phi * x for phi, x in zip(row, self._estimate))
+                + phi_r * previous_attach_point + gamma * previous_command
+                for row, phi_r, gamma in zip(gains.prediction_transition, gains.prediction_attach_point,
+                                             gains.prediction_command)
+            ]
+        self.attitude_prior = prior[0]
+        self.innovation = y - prior[0]
+        self._estimate = [x + gain * self.innovation for x, gain in zip(prior, gains.L)]
+        self.integral += self.params.sample_period * y
+        self.attach_point_state = self.command
+        k_attitude, k_rate, k_integral, k_attach_point = gains.K
+        self.command = -(k_attitude * self._estimate[0] + k_rate * self._estimate[1]
+                         + k_integral * self.integral + k_attach_point * self.attach_point_state)
+        self.sample_count += 1
+        return self.command
+
+    def get_state(self) -> Dict[str, object]:
+        """The complete dynamic state, JSON-serializable; :meth:`set_state` restores it exactly.
+
+        Floats survive ``json.dumps``/``json.loads`` bit for bit (Python
+        writes the shortest repr that reads back to the same double).
+        """
+        state: Dict[str, object] = {name: getattr(self, name) for name in _STATE_FLOATS}
+        state["estimate"] = list(self._estimate)
+        state["sample_count"] = self.sample_count
+        return state
+
+    def set_state(self, state: Dict[str, object]) -> None:
+        """Restore a state from :meth:`get_state` (e.g. after a JSON round trip).
+
+        Raises
+        ------
+        InputError
+            If a key is missing or unknown, or a value has the wrong type or
+            is not finite.  Nothing is changed then.
+        """
+        expected = set(_STATE_FLOATS) | {"estimate", "sample_count"}
+        if not isinstance(state, dict) or set(state) != expected:
+            keys = sorted(state) if isinstance(state, dict) else type(state).__name__
+            raise InputError(f"state: keys {keys}, expected {sorted(expected)}")
+        for name in _STATE_FLOATS:
+            _check_finite(state[name], f"state[{name!r}]")
+        estimate = state["estimate"]
+        if not isinstance(estimate, list) or len(estimate) != 3:
+            raise InputError(f"state['estimate'] = {estimate!r}: must be a list of 3 numbers [q, q_dot, d]")
+        for index, value in enumerate(estimate):
+            _check_finite(value, f"state['estimate'][{index}]")
+        count = state["sample_count"]
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise InputError(f"state['sample_count'] = {count!r}: must be a non-negative integer")
+        for name in _STATE_FLOATS:
+            setattr(self, name, float(state[name]))
+        self._estimate = [float(value) for value in estimate]
+        self.sample_count = count
+
+
+def _check_finite(value: object, name: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise InputError(f"{name} = {value!r}: must be a finite real number")

@@ -1,0 +1,55 @@
+"""FMU script of the PointingController: LQR with integral action and a Kalman mass-center estimator."""
+from pythonfmu import DefaultExperiment
+
+# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
+from cosim.slave import ModelSlave as Fmi2Slave
+from cosim.slave import calculated_parameter, parameter, real_input, real_output
+from controller_fmu.design import ControllerDesign
+from controller_fmu.sampled import SampledController
+
+
+class PointingController(Fmi2Slave):
+    author = "tethered-pointing project"
+    description = ("Sampled attitude controller of Kline-Schoder and Powell: discrete LQR on [q, dq/dt, e, r] "
+                   "with integral action, designed from the continuous cost by Van Loan's method, and a "
+                   "current Kalman estimator of [q, dq/dt, d] with mass-center estimation. "
+                   "Pure Python; the design runs once at initialization.")
+    version = "1.0"
+    license = "MIT"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
+
+    VARIABLES = (
+        parameter("sample_period", 0.5, "s", "Sample period T; a whole multiple of the communication step [s]"),
+        parameter("tension_over_inertia", 1.0 / 15.0, "1/(m.s2)", "F0/I of the design model, Eq. (1) [1/(m.s2)]"),
+        parameter("time_constant", 0.2, "s", "Actuator lag tau of the design model, Eq. (2); 0 ignores it [s]"),
+        parameter("weight_attitude", 100.0, None, "State weight on q in the continuous cost [rad^-2]"),
+        parameter("weight_rate", 1.0, None, "State weight on dq/dt [(rad/s)^-2]"),
+        parameter("weight_integral", 5.0, None, "State weight on the integral e [(rad.s)^-2]"),
+        parameter("weight_attach_point", 1.0, None, "State weight on r [m^-2]"),
+        parameter("control_weight", 1.0, None, "Control weight B on r_d [m^-2]"),
+        parameter("noise_ratio", 0.5, None,
+                  "The paper's 'R/Q': process over measurement noise intensity of the estimator design "
+                  "(Qw/Rv; larger is a faster estimator)"),
+        parameter("estimate_cm", True, None, "Estimate the mass-center offset (G_d = [0 1 4]); "
+                  "false gives G_d = [0 1 0]", kind="Boolean"),
+        parameter("cm_noise_gain", 4.0, None, "Third entry of G_d, the process noise on the mass-center state"),
+        real_input("measurement", 0.0, "rad", "Measured attitude y [rad]"),
+        real_output("command", "m", "Commanded attach point r_d [m]", "discrete"),
+        real_output("attitude_prior", "rad", "Attitude estimate before the measurement, q_bar(n) [rad]", "discrete"),
+        real_output("attitude_estimate", "rad", "Attitude estimate after the measurement [rad]", "discrete"),
+        real_output("rate_estimate", "rad/s", "Attitude rate estimate [rad/s]", "discrete"),
+        real_output("cm_estimate", "m", "Estimated mass-center offset c [m]", "discrete"),
+        real_output("innovation", "rad", "m(n) = y(n) - q_bar(n) [rad]", "discrete"),
+        real_output("integral", "rad.s", "Integral of the measured attitude, e(n) [rad.s]", "discrete"),
+        calculated_parameter("K1", "m/rad", "Feedback gain on the attitude estimate [m/rad]"),
+        calculated_parameter("K2", "m.s/rad", "Feedback gain on the rate estimate [m.s/rad]"),
+        calculated_parameter("K3", "m/(rad.s)", "Feedback gain on the integral [m/(rad.s)]"),
+        calculated_parameter("K4", None, "Feedback gain on the attach point [1]"),
+        calculated_parameter("L1", None, "Current-estimator gain of the attitude [1]"),
+        calculated_parameter("L2", "1/s", "Current-estimator gain of the rate [1/s]"),
+        calculated_parameter("L3", "m/rad", "Current-estimator gain of the mass-center state d [m/rad]"),
+    )
+    INPUTS = ("measurement",)
+
+    def make_model(self, parameters):
+        return SampledController(ControllerDesign(**parameters))

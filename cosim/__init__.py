@@ -1,0 +1,1 @@
+"""Co-simulation master, FMU builder and experiments for the tethered-satellite pointing testbed."""

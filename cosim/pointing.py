@@ -1,0 +1,150 @@
+"""Fine-pointing metrics of a run, as the paper defines them (Fig. 9).
+
+This module knows the testbed's variable names and the paper's definitions;
+it knows nothing about FMI.  Angles come in as rad and leave as arcsec,
+lengths leave as mm.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict
+
+import numpy as np
+from scipy import signal
+
+from . import paper
+
+ARCSEC = math.pi / 648000.0
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The controller's outputs at its sample instants n*T, and the true attitude there."""
+
+    time: np.ndarray
+    attitude_prior: np.ndarray  # q_bar(n) [rad]
+    innovation: np.ndarray  # m(n) = y(n) - q_bar(n) [rad]
+    attitude: np.ndarray  # the vehicle's true q(n) [rad]
+    attach_point: np.ndarray  # table position at n*T [m]
+    command: np.ndarray
+    cm_estimate: np.ndarray
+
+    @property
+    def sample_period(self) -> float:
+        return float(self.time[1] - self.time[0])
+
+
+def controller_samples(data: np.ndarray, sample_period: float) -> Samples:
+    """Pick the sample instants out of a recorded run.
+
+    The controller's outputs are held between samples: the values of sample n
+    are recorded on the first communication point after ``n*T``.
+    """
+    time = data["time"]
+    step = time[1] - time[0]
+    per_sample = round(sample_period / step)
+    instants = np.arange(0, len(time) - 1, per_sample)
+    after = instants + 1
+    return Samples(time[instants], data["controller.attitude_prior"][after], data["controller.innovation"][after],
+                   data["vehicle.attitude"][instants], data["table.position"][instants],
+                   data["controller.command"][after], data["controller.cm_estimate"][after])
+
+
+def _window(samples: Samples, start: float, stop: float) -> np.ndarray:
+    return (samples.time >= start - 1e-9) & (samples.time <= stop + 1e-9)
+
+
+def rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def step_response(time: np.ndarray, response: np.ndarray) -> Dict[str, float]:
+    """Peak time, overshoot, 5 % settling time and the bandwidth they imply.
+
+    The bandwidth is that of the second-order system with the same overshoot
+    ``Mp`` and peak time ``tp`` (as the paper derives 0.03 Hz from 25 s and 5 %):
+    ``zeta = -ln Mp / sqrt(pi^2 + ln^2 Mp)``, ``wn = pi / (tp sqrt(1 - zeta^2))``,
+    ``w_bw = wn sqrt(1 - 2 zeta^2 + sqrt(4 zeta^4 - 4 zeta^2 + 2))``.
+    """
+    initial = response[0]
+    crossed = np.nonzero(np.sign(response) != np.sign(initial))[0]
+    if len(crossed) == 0:
+        return {"peak_time": math.nan, "overshoot": 0.0, "settling_time": math.nan, "bandwidth": math.nan}
+    first = crossed[0]
+    # the overshoot peak: the extremum of the first excursion past zero
+    back = np.nonzero(np.sign(response[first:]) == np.sign(initial))[0]
+    end = first + back[0] if len(back) else len(response)
+    peak = first + int(np.argmax(-np.sign(initial) * response[first:end]))
+    overshoot = float(-response[peak] / initial)
+    outside = np.nonzero(np.abs(response) > 0.05 * abs(initial))[0]
+    settling = float(time[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(time) else math.nan
+    peak_time = float(time[peak] - time[0])
+    bandwidth = math.nan
+    if 0 < overshoot < 1:
+        log_mp = math.log(overshoot)
+        zeta = -log_mp / math.sqrt(math.pi ** 2 + log_mp ** 2)
+        natural = math.pi / (peak_time * math.sqrt(1 - zeta ** 2))
+        bandwidth = natural * math.sqrt(1 - 2 * zeta ** 2 + math.sqrt(4 * zeta ** 4 - 4 * zeta ** 2 + 2)) / (2 * math.pi)
+    return {"peak_time": peak_time, "overshoot": overshoot, "settling_time": settling, "bandwidth": bandwidth}
+
+
+def attitude_psd(samples: Samples, start: float = 20.0):
+    """Welch power spectral density of q_bar after ``start`` [arcsec^2/Hz] on [Hz]."""
+    values = samples.attitude_prior[_window(samples, start, samples.time[-1])] / ARCSEC
+    frequency, density = signal.welch(values, fs=1.0 / samples.sample_period, nperseg=min(256, len(values)),
+                                      detrend="constant")
+    return frequency, density
+
+
+def spike_frequency(frequency: np.ndarray, density: np.ndarray, low: float = 0.2, high: float = 0.45) -> float:
+    """Frequency of the largest PSD peak in [low, high] Hz (where the mass-spring mode lies)."""
+    band = (frequency >= low) & (frequency <= high)
+    return float(frequency[band][np.argmax(density[band])])
+
+
+def fine_pointing_metrics(data: np.ndarray, sample_period: float = 0.5) -> Dict[str, float]:
+    """The quantities of Fig. 9, in the paper's units (arcsec, mm, s, Hz)."""
+    samples = controller_samples(data, sample_period)
+    late = _window(samples, 200.0, 500.0)
+    pointing = _window(samples, 20.0, 500.0)
+    metrics = {
+        "qbar_rms_20_500": rms(samples.attitude_prior[pointing]) / ARCSEC,
+        "qbar_mean_20_500": float(np.mean(samples.attitude_prior[pointing])) / ARCSEC,
+        "m_rms_200_500": rms(samples.innovation[late]) / ARCSEC,
+        "m_mean_200_500": float(np.mean(samples.innovation[late])) / ARCSEC,
+        "attach_point_steady": float(np.mean(samples.attach_point[late])) * 1000.0,
+        "true_attitude_rms_20_500": rms(samples.attitude[pointing]) / ARCSEC,
+        "cm_estimate_final": float(samples.cm_estimate[-1]) * 1000.0,
+    }
+    metrics.update(step_response(samples.time, samples.attitude_prior))
+    frequency, density = attitude_psd(samples)
+    metrics["psd_spike"] = spike_frequency(frequency, density)
+    return metrics
+
+
+UNITS = {"qbar_rms_20_500": "arcsec", "qbar_mean_20_500": "arcsec", "m_rms_200_500": "arcsec",
+         "m_mean_200_500": "arcsec", "peak_time": "s", "overshoot": "", "settling_time": "s", "bandwidth": "Hz",
+         "attach_point_steady": "mm", "psd_spike": "Hz", "true_attitude_rms_20_500": "arcsec",
+         "cm_estimate_final": "mm"}
+
+LABELS = {"qbar_rms_20_500": "q_bar rms 20-500 s", "qbar_mean_20_500": "q_bar mean 20-500 s",
+          "m_rms_200_500": "m rms 200-500 s", "m_mean_200_500": "m mean 200-500 s", "peak_time": "peak time",
+          "overshoot": "overshoot", "settling_time": "settling time (5 %)", "bandwidth": "closed-loop bandwidth",
+          "attach_point_steady": "steady attach point", "psd_spike": "PSD spike (mass-spring mode)",
+          "true_attitude_rms_20_500": "true attitude rms 20-500 s", "cm_estimate_final": "cm estimate at the end"}
+
+
+def comparison_table(metrics: Dict[str, float]) -> str:
+    """Paper beside simulation, one row per quantity, as aligned text."""
+    rows = [("quantity", "unit", "paper", "simulation", "ratio")]
+    for key, value in metrics.items():
+        reference = paper.FINE_POINTING.get(key)
+        ratio = value / reference if reference not in (None, 0) and math.isfinite(value) else math.nan
+        rows.append((LABELS[key], UNITS[key], "-" if reference is None else f"{reference:g}", f"{value:.4g}",
+                     "-" if math.isnan(ratio) else f"{ratio:.2f}"))
+    widths = [max(len(row[i]) for row in rows) for i in range(5)]
+    lines = ["  ".join(cell.ljust(widths[i]) if i < 2 else cell.rjust(widths[i]) for i, cell in enumerate(row))
+             for row in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)

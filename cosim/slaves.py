@@ -1,0 +1,175 @@
+"""One FMI 2.0 co-simulation instance, driven through preallocated ctypes arrays.
+
+Each :class:`Slave` keeps its input and output values in ctypes arrays that
+live as long as the instance, so a communication step costs one
+``fmi2SetXXX``, one ``fmi2DoStep`` and one ``fmi2GetXXX`` per type, with no
+allocation.  Connections copy between these arrays directly.
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from typing import Dict, List, Optional
+
+from fmpy import calloc, free
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real,
+                       fmi2StepFinishedTYPE, fmi2True, fmi2ValueReference)
+
+from .errors import CosimError
+
+_CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+_STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+@dataclass
+class LogRecord:
+    component: str
+    status: str
+    category: str
+    message: str
+
+
+@dataclass(frozen=True)
+class Port:
+    """A variable of a slave that takes part in the co-simulation."""
+
+    name: str
+    type: str
+    unit: Optional[str]
+    index: int  # position in the slave's array of that type and direction
+
+
+class _Buffers:
+    """Value references and values of one direction, one array per type."""
+
+    def __init__(self, variables):
+        self.ports: Dict[str, Port] = {}
+        self.references = {}
+        self.values = {}
+        by_type: Dict[str, list] = {}
+        for variable in variables:
+            by_type.setdefault(variable.type, []).append(variable)
+        for kind, group in by_type.items():
+            if kind not in _CTYPE:
+                raise CosimError(f"variable '{group[0].name}' has type {kind}, which the master does not connect")
+            self.references[kind] = (fmi2ValueReference * len(group))(*[v.valueReference for v in group])
+            self.values[kind] = (_CTYPE[kind] * len(group))()
+            for index, variable in enumerate(group):
+                unit = variable.declaredType.unit if variable.unit is None and variable.declaredType else variable.unit
+                self.ports[variable.name] = Port(variable.name, kind, unit, index)
+
+
+class Slave:
+    """An instantiated FMU: setup and the calls of one communication step."""
+
+    def __init__(self, name: str, model_description, unzip_directory: str, log: List[LogRecord]):
+        self.name = name
+        self.model_description = model_description
+        self.variables = {v.name: v for v in model_description.modelVariables}
+        self._log = log
+        self.fmu = FMU2Slave(guid=model_description.guid, unzipDirectory=unzip_directory,
+                             modelIdentifier=model_description.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.inputs = _Buffers([v for v in model_description.modelVariables if v.causality == "input"])
+        self.outputs = _Buffers([v for v in model_description.modelVariables if v.causality == "output"])
+        self.time = 0.0
+        # the callbacks must outlive the instance: ctypes does not keep them alive
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks.stepFinished = fmi2StepFinishedTYPE()
+        self._callbacks.componentEnvironment = None
+        self._call("instantiate", self.fmu.instantiate, callbacks=self._callbacks)
+
+    def _log_message(self, environment, instance_name, status, category, message):
+        self._log.append(LogRecord(self.name, _STATUS[status] if 0 <= status < 6 else str(status),
+                                   (category or b"").decode("utf-8", "replace"),
+                                   (message or b"").decode("utf-8", "replace")))
+
+    def _call(self, what: str, function, *args, **kwargs):
+        try:
+            return function(*args, **kwargs)
+        except FMICallException as error:
+            raise CosimError(f"{self.name}: {what} failed at t = {self.time!r} s{self._last_error()}"
+                             f" ({error})") from None
+        except Exception as error:  # fmpy raises plain Exception when instantiation fails
+            raise CosimError(f"{self.name}: {what} failed{self._last_error()} ({error})") from None
+
+    def _last_error(self) -> str:
+        for record in reversed(self._log):
+            if record.component == self.name and record.status in ("ERROR", "FATAL"):
+                return ": " + record.message.strip().splitlines()[-1]
+        return ""
+
+    # setup
+
+    def set_start_value(self, name: str, value) -> None:
+        variable = self.variables[name]
+        setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
+                  "String": self.fmu.setString}[variable.type]
+        self._call(f"setting {name} = {value!r}", setter, [variable.valueReference], [value])
+
+    def initialize(self, start_time: float, stop_time: Optional[float]) -> None:
+        self.time = start_time
+        self._call("setupExperiment", self.fmu.setupExperiment, startTime=start_time, stopTime=stop_time)
+        self._call("enterInitializationMode", self.fmu.enterInitializationMode)
+        self.set_inputs()
+        self._call("exitInitializationMode", self.fmu.exitInitializationMode)
+        self.get_outputs()
+
+    def get_value(self, name: str):
+        variable = self.variables[name]
+        getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Boolean": self.fmu.getBoolean,
+                  "String": self.fmu.getString}[variable.type]
+        return self._call(f"getting {name}", getter, [variable.valueReference])[0]
+
+    # one communication step
+
+    def set_inputs(self) -> None:
+        for kind, values in self.inputs.values.items():
+            references = self.inputs.references[kind]
+            setter = getattr(self.fmu, f"fmi2Set{kind}")
+            self._call(f"fmi2Set{kind}", setter, self.fmu.component, references, len(references), values)
+
+    def do_step(self, time: float, step_size: float) -> None:
+        self.time = time
+        self._call("doStep", self.fmu.fmi2DoStep, self.fmu.component, time, step_size, fmi2True)
+
+    def get_outputs(self) -> None:
+        for kind, values in self.outputs.values.items():
+            references = self.outputs.references[kind]
+            getter = getattr(self.fmu, f"fmi2Get{kind}")
+            self._call(f"fmi2Get{kind}", getter, self.fmu.component, references, len(references), values)
+
+    # state
+
+    def get_state(self) -> bytes:
+        state = self._call("getFMUstate", self.fmu.getFMUstate)
+        try:
+            return bytes(self._call("serializeFMUstate", self.fmu.serializeFMUstate, state))
+        finally:
+            self.fmu.freeFMUstate(state)
+
+    def set_state(self, serialized: bytes) -> None:
+        state = self._call("deSerializeFMUstate", self.fmu.deSerializeFMUstate, serialized)
+        try:
+            self._call("setFMUstate", self.fmu.setFMUstate, state)
+        finally:
+            self.fmu.freeFMUstate(state)
+        self.get_outputs()
+
+    def terminate(self) -> None:
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+
+
+def buffer_view(values: ctypes.Array):
+    """A NumPy view on a ctypes value array (no copy)."""
+    import numpy as np
+
+    return np.ctypeslib.as_array(values)

@@ -1,0 +1,262 @@
+"""Read an SSP 1.0 archive: the system structure, its parameter sets and FMUs.
+
+Setup only: this module turns an ``.ssp`` into plain data
+(:class:`SystemStructure`) and never runs anything.  The archive is untrusted
+input: XML with a DOCTYPE (entities) is refused, members that would land
+outside the private extraction folder are refused, and so is an archive that
+inflates far beyond its own size.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from typing import Dict, List, Optional, Tuple
+from xml.etree import ElementTree as ET
+
+from .errors import CosimError
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+TYPES = ("Real", "Integer", "Boolean", "String")
+MAX_INFLATION = 200  # decompressed size / archive size
+MAX_UNPACKED_BYTES = 512 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Connector:
+    name: str
+    kind: str  # input, output, parameter, calculatedParameter
+    type: Optional[str]  # Real, Integer, Boolean, String, or None when the SSD does not say
+    unit: Optional[str]
+
+
+@dataclass(frozen=True)
+class Component:
+    name: str
+    source: str  # archive path of the FMU, e.g. resources/AirBearingVehicle.fmu
+    connectors: Dict[str, Connector]
+    parameter_bindings: Tuple[str, ...]  # archive paths of .ssv files
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+
+    def __str__(self):
+        return f"{self.start_element}.{self.start_connector} -> {self.end_element}.{self.end_connector}"
+
+
+@dataclass(frozen=True)
+class ParameterValue:
+    type: str
+    value: object
+    unit: Optional[str]
+
+
+@dataclass
+class SystemStructure:
+    """What an SSD says, with its archive extracted to ``folder``."""
+
+    name: str
+    folder: Path
+    components: Dict[str, Component]  # in document order
+    connections: List[Connection]
+    system_bindings: Tuple[str, ...]
+    start_time: float = 0.0
+    stop_time: Optional[float] = None
+    step_size: Optional[float] = None
+    parameter_sets: Dict[str, str] = field(default_factory=dict)  # name -> archive path of the .ssv
+    _temporary: Optional[tempfile.TemporaryDirectory] = field(default=None, repr=False)
+
+    def parameter_set(self, name: str) -> Dict[str, ParameterValue]:
+        if name not in self.parameter_sets:
+            known = ", ".join(sorted(self.parameter_sets)) or "none"
+            raise CosimError(f"{self.folder.name}: no parameter set '{name}' in the SSP (known: {known})")
+        return read_ssv(self.folder / self.parameter_sets[name])
+
+    def close(self) -> None:
+        if self._temporary is not None:
+            self._temporary.cleanup()
+            self._temporary = None
+
+
+def parse_xml(path: Path) -> ET.Element:
+    """Parse an XML file, refusing DTDs (and so every entity trick)."""
+    data = path.read_bytes()
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        raise CosimError(f"{path.name}: XML with a DOCTYPE or entities is refused")
+    try:
+        return ET.fromstring(data)
+    except ET.ParseError as error:
+        raise CosimError(f"{path.name}: not well-formed XML ({error})") from None
+
+
+def _tag(prefix: str, name: str) -> str:
+    return f"{{{NS[prefix]}}}{name}"
+
+
+def _bindings(element: ET.Element, where: str) -> Tuple[str, ...]:
+    sources = []
+    for binding in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        source = binding.get("source")
+        if not source:
+            raise CosimError(f"SystemStructure.ssd: a ParameterBinding of {where} has no source (inline values are not supported)")
+        sources.append(source)
+    return tuple(sources)
+
+
+def _connector(element: ET.Element, owner: str) -> Connector:
+    name = element.get("name")
+    kind = element.get("kind")
+    if not name or kind not in ("input", "output", "parameter", "calculatedParameter", "inout"):
+        raise CosimError(f"SystemStructure.ssd: connector '{name}' of '{owner}' has an invalid kind '{kind}'")
+    type_name, unit = None, None
+    for type_candidate in TYPES:
+        typed = element.find(f"ssc:{type_candidate}", NS)
+        if typed is not None:
+            type_name, unit = type_candidate, typed.get("unit")
+    return Connector(name, kind, type_name, unit)
+
+
+def read_ssd(path: Path) -> Tuple[str, Dict[str, Component], List[Connection], Tuple[str, ...], dict]:
+    root = parse_xml(path)
+    if root.tag != _tag("ssd", "SystemStructureDescription"):
+        raise CosimError(f"{path.name}: root element is {root.tag}, expected ssd:SystemStructureDescription of SSP 1.0")
+    if root.get("version") != "1.0":
+        raise CosimError(f"{path.name}: SSP version {root.get('version')!r} is not supported (expected '1.0')")
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise CosimError(f"{path.name}: no ssd:System element")
+    components: Dict[str, Component] = {}
+    for element in system.findall("ssd:Elements/ssd:Component", NS):
+        name, source = element.get("name"), element.get("source")
+        if not name or not source:
+            raise CosimError(f"{path.name}: a Component lacks its name or source")
+        if name in components:
+            raise CosimError(f"{path.name}: duplicate component name '{name}'")
+        connectors = {}
+        for connector_element in element.findall("ssd:Connectors/ssd:Connector", NS):
+            connector = _connector(connector_element, name)
+            connectors[connector.name] = connector
+        components[name] = Component(name, source, connectors, _bindings(element, f"component '{name}'"))
+    connections = []
+    for element in system.findall("ssd:Connections/ssd:Connection", NS):
+        attributes = [element.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
+        if not all(attributes):
+            raise CosimError(f"{path.name}: a Connection lacks startElement/startConnector/endElement/endConnector "
+                             "(connections to the system's own connectors are not supported)")
+        connections.append(Connection(*attributes))
+    experiment = {}
+    default = root.find("ssd:DefaultExperiment", NS)
+    if default is not None:
+        for key, attribute in (("start_time", "startTime"), ("stop_time", "stopTime")):
+            if default.get(attribute) is not None:
+                experiment[key] = _number(default.get(attribute), f"{path.name}: DefaultExperiment {attribute}")
+        fixed_step = default.find(".//osp:FixedStepAlgorithm", NS)
+        if fixed_step is not None and fixed_step.get("baseStepSize"):
+            experiment["step_size"] = _number(fixed_step.get("baseStepSize"), f"{path.name}: baseStepSize")
+    return root.get("name") or system.get("name"), components, connections, _bindings(system, "the system"), experiment
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise CosimError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise CosimError(f"{what}: {text!r} is not finite")
+    return value
+
+
+def read_ssv(path: Path) -> Dict[str, ParameterValue]:
+    """The parameters of an .ssv file, by name, in document order."""
+    if not path.is_file():
+        raise CosimError(f"{path.name}: parameter set file is missing from the SSP")
+    root = parse_xml(path)
+    if root.tag != _tag("ssv", "ParameterSet"):
+        raise CosimError(f"{path.name}: root element is {root.tag}, expected ssv:ParameterSet of SSP 1.0")
+    values: Dict[str, ParameterValue] = {}
+    for parameter in root.findall("ssv:Parameters/ssv:Parameter", NS):
+        name = parameter.get("name")
+        typed = [child for child in parameter if child.tag in {_tag("ssv", t) for t in TYPES}]
+        if not name or len(typed) != 1:
+            raise CosimError(f"{path.name}: parameter '{name}' needs a name and exactly one typed value")
+        kind = typed[0].tag.split("}")[1]
+        text = typed[0].get("value")
+        if text is None:
+            raise CosimError(f"{path.name}: parameter '{name}' has no value")
+        values[name] = ParameterValue(kind, convert(text, kind, f"{path.name}: parameter '{name}'"), typed[0].get("unit"))
+    return values
+
+
+def convert(text: str, kind: str, what: str):
+    """Convert the text of a value to the Python value of an FMI type."""
+    if kind == "Real":
+        return _number(text, what)
+    if kind == "Integer":
+        try:
+            return int(text)
+        except ValueError:
+            raise CosimError(f"{what}: {text!r} is not an integer") from None
+    if kind == "Boolean":
+        if text.lower() in ("true", "1"):
+            return True
+        if text.lower() in ("false", "0"):
+            return False
+        raise CosimError(f"{what}: {text!r} is not a Boolean (true/false)")
+    return text
+
+
+def _safe_extract(archive: zipfile.ZipFile, archive_path: Path, folder: Path) -> None:
+    members = archive.infolist()
+    unpacked = sum(member.file_size for member in members)
+    if unpacked > MAX_UNPACKED_BYTES or unpacked > MAX_INFLATION * max(archive_path.stat().st_size, 1):
+        raise CosimError(f"{archive_path.name}: unpacks to {unpacked} bytes, far more than the archive; refused")
+    for member in members:
+        name = PurePosixPath(member.filename)
+        if name.is_absolute() or ".." in name.parts or "\\" in member.filename or ":" in name.parts[0]:
+            raise CosimError(f"{archive_path.name}: member '{member.filename}' would be extracted outside the archive folder")
+    archive.extractall(folder)
+
+
+def load(path) -> SystemStructure:
+    """Extract an .ssp into a private temporary folder and read its structure.
+
+    Call :meth:`SystemStructure.close` (or use :func:`cosim.simulation.simulate`)
+    to remove the folder.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CosimError(f"{path}: no such SSP file")
+    temporary = tempfile.TemporaryDirectory(prefix="cosim_ssp_")
+    folder = Path(temporary.name)
+    try:
+        try:
+            with zipfile.ZipFile(path) as archive:
+                _safe_extract(archive, path, folder)
+        except zipfile.BadZipFile:
+            raise CosimError(f"{path.name}: not an SSP archive (not a zip file)") from None
+        ssd = folder / "SystemStructure.ssd"
+        if not ssd.is_file():
+            raise CosimError(f"{path.name}: no SystemStructure.ssd in the archive")
+        name, components, connections, system_bindings, experiment = read_ssd(ssd)
+        for component in components.values():
+            if not (folder / component.source).is_file():
+                raise CosimError(f"{path.name}: component '{component.name}' refers to '{component.source}', "
+                                 "which is not in the archive")
+        parameter_sets = {p.stem: p.relative_to(folder).as_posix() for p in sorted(folder.glob("resources/*.ssv"))}
+        return SystemStructure(name, folder, components, connections, system_bindings,
+                               parameter_sets=parameter_sets, _temporary=temporary, **experiment)
+    except BaseException:
+        temporary.cleanup()
+        raise

@@ -1,0 +1,235 @@
+"""Set up a co-simulation from a system structure: instances, parameters, connections.
+
+Setup is kept apart from execution: :func:`build_system` reads what the SSP
+says, refuses what is wrong with one clear message, instantiates the FMUs and
+applies parameters; the algorithms in :mod:`cosim.algorithm` only step it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+from fmpy import extract, read_model_description
+
+from .errors import CosimError
+from .slaves import LogRecord, Port, Slave
+from .ssp import ParameterValue, SystemStructure, convert, read_ssv
+
+_PARAMETER_CAUSALITIES = ("parameter",)
+
+
+@dataclass
+class Link:
+    """A connection resolved to the two value arrays it copies between."""
+
+    source: Slave
+    source_port: Port
+    target: Slave
+    target_port: Port
+    label: str
+
+    def __post_init__(self):
+        self._source_values = self.source.outputs.values[self.source_port.type]
+        self._target_values = self.target.inputs.values[self.target_port.type]
+        self._i, self._j = self.source_port.index, self.target_port.index
+
+    def transfer(self) -> None:
+        self._target_values[self._j] = self._source_values[self._i]
+
+
+@dataclass
+class System:
+    """Instantiated, parameterized and connected slaves, in stepping order."""
+
+    slaves: Dict[str, Slave]  # in Gauss-Seidel order
+    links: List[Link]
+    outgoing: Dict[str, List[Link]]
+    parameters: Dict[str, object]  # "component.variable" -> value applied
+    log: List[LogRecord]
+
+    def terminate(self) -> None:
+        for slave in self.slaves.values():
+            try:
+                slave.terminate()
+            except Exception:  # the instance may already be dead after an FMU error
+                pass
+
+
+def parse_override(text: str) -> tuple:
+    """Split ``component.variable=value`` of ``--set``."""
+    name, separator, value = text.partition("=")
+    if not separator or "." not in name or not value.strip():
+        raise CosimError(f"--set {text!r}: expected component.variable=value")
+    return name.strip(), value.strip()
+
+
+def stepping_order(structure: SystemStructure) -> List[str]:
+    """Components in dependency order; a feedback loop starts at its first component in the SSD.
+
+    Kahn's algorithm over the connections: a component steps after the ones
+    that feed it.  In a loop no component is free; the master then takes the
+    first remaining component in document order, so list a sampled controller
+    first in its loop.
+    """
+    remaining = list(structure.components)
+    feeds: Dict[str, set] = {name: set() for name in remaining}
+    for connection in structure.connections:
+        if connection.start_element != connection.end_element:
+            feeds[connection.end_element].add(connection.start_element)
+    order = []
+    while remaining:
+        free = [name for name in remaining if not (feeds[name] & set(remaining))]
+        chosen = free[0] if free else remaining[0]
+        order.append(chosen)
+        remaining.remove(chosen)
+    return order
+
+
+def _collect_parameters(structure: SystemStructure, parameter_set: Optional[str],
+                        overrides: Sequence[str]) -> Dict[str, tuple]:
+    """Parameter values by "component.variable": (value or text, type or None, unit, origin)."""
+    values: Dict[str, tuple] = {}
+
+    def add_set(entries: Dict[str, ParameterValue], origin: str, prefix: str = "") -> None:
+        for name, parameter in entries.items():
+            values[prefix + name] = (parameter.value, parameter.type, parameter.unit, origin)
+
+    for name, component in structure.components.items():
+        for source in component.parameter_bindings:
+            add_set(read_ssv(structure.folder / source), source, prefix=name + ".")
+    if parameter_set is None:
+        for source in structure.system_bindings:
+            add_set(read_ssv(structure.folder / source), source)
+    else:
+        add_set(structure.parameter_set(parameter_set), f"parameter set {parameter_set}")
+    for text in overrides:
+        name, value = parse_override(text)
+        values[name] = (value, None, None, "--set")
+    return values
+
+
+def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]) -> List[Link]:
+    links, driven = [], {}
+    for connection in structure.connections:
+        for element, connector, direction in ((connection.start_element, connection.start_connector, "output"),
+                                              (connection.end_element, connection.end_connector, "input")):
+            if element not in slaves:
+                raise CosimError(f"SystemStructure.ssd: connection {connection} names unknown component '{element}'")
+            if connector not in structure.components[element].connectors:
+                raise CosimError(f"SystemStructure.ssd: connection {connection} names unknown connector "
+                                 f"'{element}.{connector}'")
+            buffers = slaves[element].outputs if direction == "output" else slaves[element].inputs
+            if connector not in buffers.ports:
+                raise CosimError(f"SystemStructure.ssd: connection {connection}: '{element}.{connector}' is not an "
+                                 f"{direction} of the FMU")
+        source = slaves[connection.start_element].outputs.ports[connection.start_connector]
+        target = slaves[connection.end_element].inputs.ports[connection.end_connector]
+        if source.type != target.type:
+            raise CosimError(f"SystemStructure.ssd: connection {connection} joins a {source.type} to a {target.type}")
+        if source.unit != target.unit:
+            raise CosimError(f"SystemStructure.ssd: connection {connection} joins unit {source.unit!r} "
+                             f"to unit {target.unit!r}")
+        key = (connection.end_element, connection.end_connector)
+        if key in driven:
+            raise CosimError(f"SystemStructure.ssd: input {key[0]}.{key[1]} is connected twice "
+                             f"({driven[key]} and {connection})")
+        driven[key] = connection
+        links.append(Link(slaves[connection.start_element], source, slaves[connection.end_element], target,
+                          str(connection)))
+    return links
+
+
+def _check_connectors(structure: SystemStructure, slaves: Dict[str, Slave]) -> None:
+    for name, component in structure.components.items():
+        for connector in component.connectors.values():
+            variable = slaves[name].variables.get(connector.name)
+            if variable is None:
+                raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' is not a variable of "
+                                 f"{Path(component.source).name}")
+            if connector.type is not None and connector.type != variable.type:
+                raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' is {connector.type} but "
+                                 f"the FMU variable is {variable.type}")
+            if connector.unit is not None and connector.unit != variable.unit:
+                raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' has unit "
+                                 f"{connector.unit!r} but the FMU variable has {variable.unit!r}")
+
+
+def build_system(structure: SystemStructure, parameter_set: Optional[str] = None,
+                 overrides: Sequence[str] = (), start_time: float = 0.0,
+                 stop_time: Optional[float] = None) -> System:
+    """Instantiate, parameterize, connect and initialize the components of ``structure``."""
+    log: List[LogRecord] = []
+    values = _collect_parameters(structure, parameter_set, overrides)
+    order = stepping_order(structure)
+    slaves: Dict[str, Slave] = {}
+    unzipped: Dict[str, tuple] = {}
+    try:
+        for name in order:
+            component = structure.components[name]
+            if component.source not in unzipped:
+                fmu_path = structure.folder / component.source
+                try:
+                    description = read_model_description(str(fmu_path), validate=True)
+                except Exception as error:
+                    raise CosimError(f"{fmu_path.name}: invalid FMU ({str(error).splitlines()[0]})") from None
+                if description.coSimulation is None:
+                    raise CosimError(f"{fmu_path.name}: not a co-simulation FMU")
+                unzipped[component.source] = (description, extract(str(fmu_path),
+                                                                   str(structure.folder / f"_{fmu_path.stem}")))
+            description, directory = unzipped[component.source]
+            slaves[name] = Slave(name, description, directory, log)
+        _check_connectors(structure, slaves)
+        links = _check_connection_types(structure, slaves)
+        applied = _apply_parameters(slaves, values)
+        for slave in slaves.values():
+            slave.initialize(start_time, stop_time)
+        outgoing = {name: [link for link in links if link.source is slave] for name, slave in slaves.items()}
+        for link in links:
+            link.transfer()
+        return System(slaves, links, outgoing, applied, log)
+    except BaseException:
+        for slave in slaves.values():
+            try:
+                slave.terminate()
+            except Exception:
+                pass
+        raise
+
+
+def _apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple]) -> Dict[str, object]:
+    applied = {}
+    for name, (value, kind, unit, origin) in values.items():
+        component, _, variable_name = name.partition(".")
+        if component not in slaves:
+            raise CosimError(f"{origin}: parameter '{name}' names unknown component '{component}'")
+        variable = slaves[component].variables.get(variable_name)
+        if variable is None:
+            raise CosimError(f"{origin}: parameter '{name}': {component} has no variable '{variable_name}'")
+        if variable.causality not in _PARAMETER_CAUSALITIES:
+            raise CosimError(f"{origin}: '{name}' is an {variable.causality}, not a parameter")
+        if kind is None:  # text from --set
+            value = convert(value, variable.type, f"{origin} {name}")
+        elif kind != variable.type and not (kind == "Integer" and variable.type == "Real"):
+            raise CosimError(f"{origin}: parameter '{name}' is given as {kind} but the variable is {variable.type}")
+        if unit is not None and unit != variable.unit:
+            raise CosimError(f"{origin}: parameter '{name}' is given in {unit!r} but the variable is in "
+                             f"{variable.unit!r}")
+        if variable.type == "Real":
+            value = float(value)
+        slaves[component].set_start_value(variable_name, value)
+        applied[name] = value
+    return applied
+
+
+def state_of(system: System) -> Dict[str, bytes]:
+    """Serialized FMU states of every slave, for a checkpoint."""
+    return {name: slave.get_state() for name, slave in system.slaves.items()}
+
+
+def restore(system: System, states: Dict[str, bytes]) -> None:
+    for name, serialized in states.items():
+        system.slaves[name].set_state(serialized)
+    for link in system.links:
+        link.transfer()
+

@@ -1,0 +1,1 @@
+"""Pure-Python physics models of the tethered-satellite pointing testbed (vehicle, stepper table, autocollimator)."""

@@ -1,0 +1,55 @@
+"""FMU script of the AirBearingVehicle: the tethered vehicle on the tilted granite table."""
+from pythonfmu import DefaultExperiment
+
+# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
+from cosim.slave import ModelSlave as Fmi2Slave
+from cosim.slave import boolean_output, parameter, real_input, real_output
+from plant_fmu import vehicle
+
+
+class AirBearingVehicle(Fmi2Slave):
+    author = "tethered-pointing project"
+    description = ("Air-bearing vehicle on a granite table tilted by beta (microgravity g' = g sin beta), "
+                   "tethered to a wall through a 2 m tension-only tether and a linear spring; "
+                   "planar rigid body with 3 degrees of freedom, integrated with RK4.")
+    version = "1.0"
+    license = "MIT"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
+
+    _defaults = vehicle.VehicleParameters()
+    VARIABLES = (
+        parameter("mass", _defaults.mass, "kg", "Vehicle mass m [kg]"),
+        parameter("inertia", _defaults.inertia, "kg.m2", "Moment of inertia I about the mass center [kg.m2]"),
+        parameter("table_tilt", _defaults.table_tilt, "rad", "Tilt beta of the granite table [rad]"),
+        parameter("gravity", _defaults.gravity, "m/s2", "Local gravity g [m/s2]"),
+        parameter("tether_length", _defaults.tether_length, "m", "Length of the inextensible tether [m]"),
+        parameter("spring_stiffness", _defaults.spring_stiffness, "N/m", "Stiffness k of the tether spring [N/m]"),
+        parameter("spring_free_length", _defaults.spring_free_length, "m", "Free length of the tether spring [m]"),
+        parameter("cm_offset", _defaults.cm_offset, "m",
+                  "Offset c of the actual mass center from the assumed one, Eq. (6) [m]"),
+        parameter("attach_arm", _defaults.attach_arm, "m",
+                  "Distance of the attach point from the mass center along the tether (0 as in Fig. 2) [m]"),
+        parameter("translational_damping", _defaults.translational_damping, "N.s/m",
+                  "Viscous air-film damping of translation [N.s/m]"),
+        parameter("rotational_damping", _defaults.rotational_damping, "N.m.s/rad",
+                  "Viscous air-film damping of rotation [N.m.s/rad]"),
+        parameter("disturbance_torque_psd", _defaults.disturbance_torque_psd, "N2.m2/s",
+                  "Spectral density of a white disturbance torque (0: none) [N2.m2/s]"),
+        parameter("seed", _defaults.seed, None, "Seed of the disturbance-torque generator", kind="Integer"),
+        parameter("initial_attitude", _defaults.initial_attitude, "rad", "Attitude q at the start [rad]"),
+        parameter("initial_rate", _defaults.initial_rate, "rad/s", "Attitude rate at the start [rad/s]"),
+        parameter("max_step", _defaults.max_step, "s", "Largest internal RK4 step [s]"),
+        real_input("attach_point", 0.0, "m", "Attach point r with respect to the assumed mass center [m]"),
+        real_output("attitude", "rad", "Attitude q with respect to the nominal tether direction [rad]"),
+        real_output("rate", "rad/s", "Attitude rate dq/dt [rad/s]"),
+        real_output("tension", "N", "Tether tension [N]"),
+        real_output("torque", "N.m", "Torque of the tether force about the mass center [N.m]"),
+        real_output("x", "m", "Displacement of the mass center along the tether from equilibrium [m]"),
+        real_output("y", "m", "Lateral position of the mass center [m]"),
+        real_output("tether_angle", "rad", "Angle of the tether from the nominal direction [rad]"),
+        boolean_output("slack", "The tether is slack (zero tension)"),
+    )
+    INPUTS = ("attach_point",)
+
+    def make_model(self, parameters):
+        return vehicle.AirBearingVehicleModel(vehicle.VehicleParameters(**parameters), self.attach_point)

@@ -1,0 +1,101 @@
+"""Error types and argument checks shared by the plant models.
+
+The models run inside FMUs whose host may log only one line per failure, so
+every message names the offending quantity, its value with unit, and what is
+wrong with it, e.g. ``mass must be positive and finite, got -1.0 kg``.
+"""
+
+import math
+
+
+class ParameterError(ValueError):
+    """A model parameter (or a restored state) is outside its physical domain."""
+
+
+class InputError(ValueError):
+    """A model input supplied at a ``step`` call is not a finite number."""
+
+
+def _describe(value, unit):
+    """Return ``value`` followed by its unit, for error messages."""
+    return f"{value!r} {unit}" if unit else f"{value!r}"
+
+
+def _as_real(error_type, name, value, unit):
+    """Return ``value`` as a float, refusing bools, strings and other non-numbers.
+
+    Bools are refused although ``float(True)`` works, because a flag passed
+    where a length or a time is expected is always a wiring mistake.
+    """
+    if isinstance(value, bool):
+        raise error_type(f"{name} must be a real number, got {_describe(value, unit)}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise error_type(
+            f"{name} must be a real number, got {_describe(value, unit)}"
+        ) from None
+
+
+def require_finite(name, value, unit=""):
+    """Return ``value`` as a float; raise ParameterError if it is NaN or infinite."""
+    number = _as_real(ParameterError, name, value, unit)
+    if not math.isfinite(number):
+        raise ParameterError(f"{name} must be finite, got {_describe(value, unit)}")
+    return number
+
+
+def require_positive(name, value, unit=""):
+    """Return ``value`` as a float; raise ParameterError unless 0 < value < inf."""
+    number = _as_real(ParameterError, name, value, unit)
+    if not (math.isfinite(number) and number > 0.0):
+        raise ParameterError(
+            f"{name} must be positive and finite, got {_describe(value, unit)}"
+        )
+    return number
+
+
+def require_non_negative(name, value, unit=""):
+    """Return ``value`` as a float; raise ParameterError unless 0 <= value < inf."""
+    number = _as_real(ParameterError, name, value, unit)
+    if not (math.isfinite(number) and number >= 0.0):
+        raise ParameterError(
+            f"{name} must be non-negative and finite, got {_describe(value, unit)}"
+        )
+    return number
+
+
+def require_finite_input(name, value, unit=""):
+    """Return the step input ``value`` as a float; raise InputError if not finite."""
+    number = _as_real(InputError, name, value, unit)
+    if not math.isfinite(number):
+        raise InputError(f"{name} must be finite, got {_describe(value, unit)}")
+    return number
+
+
+def require_step_size(step_size):
+    """Return the communication step size as a float; raise InputError unless positive and finite."""
+    number = _as_real(InputError, "step_size", step_size, "s")
+    if not (math.isfinite(number) and number > 0.0):
+        raise InputError(
+            f"step_size must be positive and finite, got {_describe(step_size, 's')}"
+        )
+    return number
+
+
+def require_seed(seed):
+    """Return ``seed`` if it is an integer in [0, 2**64); raise ParameterError otherwise."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+        raise ParameterError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+    return seed
+
+
+def require_model_tag(state, model_name):
+    """Raise ParameterError unless ``state`` is a dict saved by ``model_name``.
+
+    Restoring the state of one model into another would silently mix
+    unrelated numbers, so every saved state carries the name of its model.
+    """
+    if not isinstance(state, dict) or state.get("model") != model_name:
+        found = state.get("model") if isinstance(state, dict) else type(state).__name__
+        raise ParameterError(f"state must come from {model_name}, got {found!r}")

@@ -1,0 +1,244 @@
+r"""Stepper-motor positioning table that moves the tether attach point.
+
+Model
+-----
+The paper describes the stepper as "a constant velocity device": during a
+sample period the attach point moves at a fixed speed toward the commanded
+position and stops there.  Each ``step`` call with command :math:`u` sets
+the target
+
+.. math::
+
+    r^* = \Delta \, \mathrm{round}\!\left(\frac{\mathrm{clip}(u, -L, L)}{\Delta}\right),
+    \quad |r^*| \le L,
+
+(:math:`\Delta` the resolution, :math:`L` the travel limit) and moves the
+table by :math:`\min(|r^* - r|,\; v\,h)` toward it, :math:`v` being the slew
+speed and :math:`h` the step size.  The motion is piecewise linear in time
+and is computed exactly, so the position does not depend on how a time
+interval is split into steps (up to float round-off).
+
+With ``lag_model`` the table follows instead the paper's linear model
+Eq. (2), :math:`\tau \dot r + r = r_d` with :math:`r_d = \mathrm{clip}(u, -L, L)`
+held over the step, integrated exactly:
+
+.. math::
+
+    r(t + h) = r_d + (r(t) - r_d)\, e^{-h/\tau}.
+"""
+
+import math
+from dataclasses import dataclass
+
+from plant_fmu.errors import (
+    ParameterError,
+    require_finite,
+    require_finite_input,
+    require_model_tag,
+    require_positive,
+    require_step_size,
+)
+
+INCH = 0.0254  # m, exact by definition
+
+# travel_limit / resolution may fall short of an integer by this relative
+# round-off and still count as that many whole steps (0.0508 / 2.54e-6).
+GRID_ROUNDING_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class StepperTableParameters:
+    """Parameters of :class:`StepperTable` (SI units).
+
+    Attributes
+    ----------
+    slew_speed : float
+        Constant table speed v while moving [m/s]; 2.5 in/s by default, so a
+        1.0 in move (the paper's Fig. 12a) takes 0.4 s, within one 0.5 s sample.
+    resolution : float
+        Position quantum Delta of the stepper [m]; 0.0001 in by default.
+    travel_limit : float
+        Half travel L; positions are confined to [-L, L] [m]; 2 in by default.
+    time_constant : float
+        Time constant tau of the first-order lag model [s] (paper: 0.2 s).
+    lag_model : bool
+        Follow the paper's lag model Eq. (2) instead of the constant-speed motion.
+    initial_position : float
+        Table position at start, inside [-L, L] [m].
+    """
+
+    slew_speed: float = 2.5 * INCH
+    resolution: float = 0.0001 * INCH
+    travel_limit: float = 2.0 * INCH
+    time_constant: float = 0.2
+    lag_model: bool = False
+    initial_position: float = 0.0
+
+    def validate(self):
+        """Raise ParameterError if any parameter is outside its domain."""
+        require_positive("slew_speed", self.slew_speed, "m/s")
+        resolution = require_positive("resolution", self.resolution, "m")
+        travel_limit = require_positive("travel_limit", self.travel_limit, "m")
+        if resolution > travel_limit:
+            raise ParameterError(
+                f"resolution must not exceed travel_limit ({travel_limit!r} m), got {resolution!r} m"
+            )
+        require_positive("time_constant", self.time_constant, "s")
+        if not isinstance(self.lag_model, bool):
+            raise ParameterError(f"lag_model must be a bool, got {self.lag_model!r}")
+        position = require_finite("initial_position", self.initial_position, "m")
+        if abs(position) > travel_limit:
+            raise ParameterError(
+                f"initial_position must lie within +/-travel_limit ({travel_limit!r} m), got {position!r} m"
+            )
+
+    @property
+    def limit_steps(self):
+        """Largest whole number of resolution steps within the travel limit."""
+        return math.floor(self.travel_limit / self.resolution * (1.0 + GRID_ROUNDING_TOLERANCE))
+
+
+def quantize_target(command, parameters):
+    """Return ``(target, saturated)`` for a position command [m].
+
+    The command is clipped to the travel limit and rounded to the nearest
+    multiple of the resolution that lies within the limit; ``saturated`` is
+    True when the command was beyond the travel limit.
+    """
+    limit = parameters.travel_limit
+    saturated = abs(command) > limit
+    clipped = min(max(command, -limit), limit)
+    limit_steps = parameters.limit_steps
+    steps = min(max(round(clipped / parameters.resolution), -limit_steps), limit_steps)
+    return steps * parameters.resolution, saturated
+
+
+def move_duration(distance, parameters=None):
+    """Return the time [s] the table needs for a move of ``distance`` [m].
+
+    The move starts on the resolution grid, so the distance actually
+    travelled is ``distance`` rounded to the nearest resolution multiple:
+    ``|round(distance / Delta) Delta| / v``.  Travel limits are not applied.
+    """
+    parameters = StepperTableParameters() if parameters is None else parameters
+    parameters.validate()
+    distance = require_finite_input("distance", distance, "m")
+    quantized = round(distance / parameters.resolution) * parameters.resolution
+    return abs(quantized) / parameters.slew_speed
+
+
+class StepperTable:
+    """Constant-speed (or first-order lag) attach-point positioning table.
+
+    Parameters
+    ----------
+    parameters : StepperTableParameters, optional
+        Validated on construction; defaults to the paper's testbed.
+
+    Attributes
+    ----------
+    time : float
+        Model time at the end of the last step [s].
+    position : float
+        Attach-point position r [m].
+    velocity : float
+        Average velocity over the last step [m/s].
+    target : float
+        Position the table is heading for [m]: the quantized, clipped command,
+        or with ``lag_model`` the clipped command.
+    saturated : bool
+        True when the last command was beyond the travel limit.
+    moving : bool
+        True when the table had not reached the target at the end of the step.
+    """
+
+    MODEL_NAME = "StepperTable"
+
+    def __init__(self, parameters=None):
+        self.parameters = StepperTableParameters() if parameters is None else parameters
+        self.parameters.validate()
+        self.time = 0.0
+        self.position = float(self.parameters.initial_position)
+        self.velocity = 0.0
+        self.target = self.position
+        self.saturated = False
+        self.moving = False
+
+    def step(self, time, step_size, command):
+        """Move the table for ``step_size`` seconds toward ``command``.
+
+        Parameters
+        ----------
+        time : float
+            Communication time at the start of the step [s].
+        step_size : float
+            Step length h > 0 [s].
+        command : float
+            Commanded attach-point position r_d [m].
+
+        Raises
+        ------
+        InputError
+            If an input is not finite or ``step_size`` is not positive.
+        """
+        time = require_finite_input("time", time, "s")
+        step_size = require_step_size(step_size)
+        command = require_finite_input("command", command, "m")
+        p = self.parameters
+        start = self.position
+        if p.lag_model:
+            limit = p.travel_limit
+            self.saturated = abs(command) > limit
+            self.target = min(max(command, -limit), limit)
+            self.position = self.target + (start - self.target) * math.exp(-step_size / p.time_constant)
+        else:
+            self.target, self.saturated = quantize_target(command, p)
+            remaining = self.target - start
+            reach = p.slew_speed * step_size
+            if abs(remaining) <= reach:
+                # Land exactly on the target so that arrival is an exact test.
+                self.position = self.target
+            else:
+                self.position = start + math.copysign(reach, remaining)
+        self.velocity = (self.position - start) / step_size
+        self.moving = self.position != self.target
+        self.time = time + step_size
+
+    def get_state(self):
+        """Return the complete model state as a JSON-serializable dict."""
+        return {
+            "model": self.MODEL_NAME,
+            "time": self.time,
+            "position": self.position,
+            "velocity": self.velocity,
+            "target": self.target,
+            "saturated": self.saturated,
+            "moving": self.moving,
+        }
+
+    def set_state(self, state):
+        """Restore a state produced by :meth:`get_state`.
+
+        Raises
+        ------
+        ParameterError
+            If the state comes from another model, holds non-finite numbers or
+            a position beyond the travel limit.
+        """
+        require_model_tag(state, self.MODEL_NAME)
+        time = require_finite("state time", state["time"], "s")
+        position = require_finite("state position", state["position"], "m")
+        velocity = require_finite("state velocity", state["velocity"], "m/s")
+        target = require_finite("state target", state["target"], "m")
+        limit = self.parameters.travel_limit
+        for name, value in (("position", position), ("target", target)):
+            if abs(value) > limit:
+                raise ParameterError(
+                    f"state {name} must lie within +/-travel_limit ({limit!r} m), got {value!r} m"
+                )
+        self.time = time
+        self.position = position
+        self.velocity = velocity
+        self.target = target
+        self.saturated = bool(state["saturated"])
+        self.moving = bool(state["moving"])

@@ -1,0 +1,36 @@
+"""FMU script of the StepperTable: the positioning table that moves the tether attach point."""
+from pythonfmu import DefaultExperiment
+
+# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
+from cosim.slave import ModelSlave as Fmi2Slave
+from cosim.slave import boolean_output, parameter, real_input, real_output
+from plant_fmu import stepper
+
+
+class StepperTable(Fmi2Slave):
+    author = "tethered-pointing project"
+    description = ("Stepper-motor positioning table: moves the tether attach point at constant slew speed "
+                   "toward the command, in steps of the resolution, within the travel limits; "
+                   "optionally the first-order lag tau*dr/dt + r = r_d of the paper's Eq. (2).")
+    version = "1.0"
+    license = "MIT"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
+
+    VARIABLES = (
+        parameter("slew_speed", 0.0635, "m/s", "Constant speed of the table while it moves [m/s]"),
+        parameter("resolution", 2.54e-6, "m", "Step size of the table (0.0001 in) [m]"),
+        parameter("travel_limit", 0.0508, "m", "Travel limit on each side of the assumed mass center [m]"),
+        parameter("lag_model", False, None, "Replace the stepper by the first-order lag of Eq. (2)", kind="Boolean"),
+        parameter("time_constant", 0.2, "s", "Time constant tau of the lag model [s]"),
+        parameter("initial_position", 0.0, "m", "Attach point at the start [m]"),
+        real_input("command", 0.0, "m", "Commanded attach point r_d, held over the step [m]"),
+        real_output("position", "m", "Attach point r with respect to the assumed mass center [m]"),
+        real_output("velocity", "m/s", "Average table velocity over the last step [m/s]"),
+        real_output("target", "m", "Commanded position after clipping and quantization [m]"),
+        boolean_output("saturated", "The command was beyond the travel limit"),
+        boolean_output("moving", "The table has not reached its target"),
+    )
+    INPUTS = ("command",)
+
+    def make_model(self, parameters):
+        return stepper.StepperTable(stepper.StepperTableParameters(**parameters))

@@ -1,0 +1,504 @@
+"""Tests of the tethered air-bearing vehicle (plant_fmu.vehicle).
+
+Known answers: the paper's linearization q'' = (F0/I)(r + c) with
+F0/I = 1/15 m^-1 s^-2, the 0.30 Hz mass-spring mode, the lateral pendulum
+omega^2 = g'/l0, energy conservation, and an independent numpy/scipy
+implementation of the same equations integrated by solve_ivp.
+"""
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+
+from plant_fmu.errors import InputError, ParameterError
+from plant_fmu.vehicle import (
+    ARCSEC,
+    AirBearingVehicle,
+    AirBearingVehicleParameters,
+)
+
+DEFAULTS = AirBearingVehicleParameters()
+
+
+def undamped(**changes):
+    return AirBearingVehicleParameters(translational_damping=0.0, rotational_damping=0.0, **changes)
+
+
+def equilibrium_vehicle(parameters):
+    """Vehicle at rest at q = 0 with the attach point over the actual mass center (r = -c)."""
+    return AirBearingVehicle(replace(parameters, initial_attitude=0.0), attach_point=-parameters.cm_offset)
+
+
+def displaced(vehicle, **offsets):
+    """Shift entries of the saved state of ``vehicle`` (e.g. position_x=1e-3) and restore it."""
+    state = vehicle.get_state()
+    for key, offset in offsets.items():
+        state[key] += offset
+    vehicle.set_state(state)
+    return vehicle
+
+
+def numerical_jacobian(vehicle, state, attach_point, step=1e-6):
+    state = np.asarray(state, dtype=float)
+    jacobian = np.empty((6, 6))
+    for column in range(6):
+        shift = np.zeros(6)
+        shift[column] = step
+        plus = np.array(vehicle.state_derivative(state + shift, attach_point))
+        minus = np.array(vehicle.state_derivative(state - shift, attach_point))
+        jacobian[:, column] = (plus - minus) / (2.0 * step)
+    return jacobian
+
+
+def reference_rhs(parameters, attach_point):
+    """Right-hand side of the full model written independently with numpy."""
+    p = parameters
+    body_attach = np.array([-p.attach_arm, attach_point + p.cm_offset])
+    gravity_force = np.array([p.mass * p.gravity * np.sin(p.table_tilt), 0.0])
+
+    def rhs(_time, s):
+        position, attitude, velocity, rate = s[0:2], s[2], s[3:5], s[5]
+        rotation = np.array([[np.cos(attitude), -np.sin(attitude)], [np.sin(attitude), np.cos(attitude)]])
+        arm = rotation @ body_attach
+        to_anchor = -(position + arm)
+        span = np.linalg.norm(to_anchor)
+        tension = max(p.spring_stiffness * (span - p.tether_length - p.spring_free_length), 0.0)
+        force = tension * to_anchor / span
+        torque = arm[0] * force[1] - arm[1] * force[0]
+        acceleration = (force + gravity_force - p.translational_damping * velocity) / p.mass
+        angular_acceleration = (torque - p.rotational_damping * rate) / p.inertia
+        return np.concatenate([velocity, [rate], acceleration, [angular_acceleration]])
+
+    return rhs
+
+
+# --- defaults -------------------------------------------------------------
+
+
+def test_default_parameters_reproduce_the_paper_constants():
+    p = DEFAULTS
+    assert p.table_tilt == pytest.approx(2.0 / 60.0 * math.pi / 180.0, rel=1e-15)
+    assert p.equilibrium_tension / p.inertia == pytest.approx(1.0 / 15.0, rel=1e-14)
+    assert math.sqrt(p.spring_stiffness / p.mass) / (2.0 * math.pi) == pytest.approx(0.30, rel=1e-14)
+    assert p.translational_damping == pytest.approx(1.76e-5 * 0.1 / 75e-6, rel=1e-14)
+    assert p.rotational_damping == pytest.approx(p.translational_damping * 0.04, rel=1e-14)
+    assert p.initial_attitude == pytest.approx(80.0 * ARCSEC, rel=1e-15)
+
+
+def test_initial_state_is_force_equilibrium_with_a_straight_tether():
+    vehicle = AirBearingVehicle(attach_point=0.3e-3)
+    assert vehicle.tension == pytest.approx(DEFAULTS.equilibrium_tension, rel=1e-12)
+    assert vehicle.tether_angle == 0.0
+    assert vehicle.x == 0.0 and vehicle.attitude == DEFAULTS.initial_attitude and vehicle.rate == 0.0
+    derivative = vehicle.state_derivative(vehicle.state_vector(), 0.3e-3)
+    assert abs(derivative[3]) < 1e-15 and abs(derivative[4]) < 1e-15
+    lever = 0.3e-3 + DEFAULTS.cm_offset
+    expected_torque = DEFAULTS.equilibrium_tension * lever * math.cos(DEFAULTS.initial_attitude)
+    assert vehicle.torque == pytest.approx(expected_torque, rel=1e-10)
+
+
+# --- (1) linearization ----------------------------------------------------
+
+
+@pytest.mark.parametrize("attach_point", [-2e-3, 0.0, 1e-3, 5e-3])
+def test_tether_torque_at_zero_attitude_is_the_papers_equation_6(attach_point):
+    vehicle = AirBearingVehicle(replace(DEFAULTS, initial_attitude=0.0), attach_point=attach_point)
+    angular_acceleration = vehicle.state_derivative(vehicle.state_vector(), attach_point)[5]
+    assert angular_acceleration == pytest.approx((attach_point + DEFAULTS.cm_offset) / 15.0, rel=1e-10)
+
+
+def test_control_effectiveness_is_one_fifteenth():
+    vehicle = equilibrium_vehicle(DEFAULTS)
+    state = vehicle.state_vector()
+    r, dr = -DEFAULTS.cm_offset, 1e-6
+    slope = (vehicle.state_derivative(state, r + dr)[5] - vehicle.state_derivative(state, r - dr)[5]) / (2 * dr)
+    assert slope == pytest.approx(1.0 / 15.0, rel=1e-6)
+
+
+def test_attitude_has_no_stiffness_without_attach_arm():
+    vehicle = equilibrium_vehicle(DEFAULTS)
+    jacobian = numerical_jacobian(vehicle, vehicle.state_vector(), -DEFAULTS.cm_offset)
+    assert np.all(np.abs(jacobian[5, :3]) < 1e-12)
+
+
+@pytest.mark.parametrize("arm", [0.05, 0.2])
+def test_attach_arm_adds_weathervane_stiffness(arm):
+    p = replace(DEFAULTS, attach_arm=arm)
+    vehicle = equilibrium_vehicle(p)
+    state = vehicle.state_vector()
+    r = -p.cm_offset
+    jacobian = numerical_jacobian(vehicle, state, r)
+    span = p.equilibrium_tether_span
+    f0_over_i = p.equilibrium_tension / p.inertia
+    # Leading term F0 a / I; rotating about the mass center also swings the
+    # attach point sideways by a q and tilts the tether, adding F0 a^2 / l0.
+    assert jacobian[5, 2] == pytest.approx(-f0_over_i * arm * (1.0 + arm / span), rel=1e-6)
+    assert jacobian[5, 2] == pytest.approx(-f0_over_i * arm, rel=1.01 * arm / span)
+    dr = 1e-6
+    slope = (vehicle.state_derivative(state, r + dr)[5] - vehicle.state_derivative(state, r - dr)[5]) / (2 * dr)
+    assert slope == pytest.approx(f0_over_i * (1.0 + arm / span), rel=1e-6)
+
+
+def test_jacobian_eigenvalues_are_spring_pendulum_and_free_rotation():
+    p = DEFAULTS
+    vehicle = equilibrium_vehicle(p)
+    jacobian = numerical_jacobian(vehicle, vehicle.state_vector(), -p.cm_offset)
+    computed = scipy.linalg.eigvals(jacobian)
+
+    damping_rate = p.translational_damping / p.mass
+    spring = p.spring_stiffness / p.mass
+    pendulum = p.tilt_gravity / p.equilibrium_tether_span
+    expected = np.concatenate(
+        [
+            np.roots([1.0, damping_rate, spring]),
+            np.roots([1.0, damping_rate, pendulum]),
+            [0.0, -p.rotational_damping / p.inertia],
+        ]
+    )
+    assert np.allclose(np.sort_complex(computed), np.sort_complex(expected), rtol=0, atol=1e-8)
+
+    oscillatory = computed[np.abs(computed.imag) > 0]
+    natural_frequencies = np.sort(np.unique(np.round(np.abs(oscillatory), 12)))
+    assert natural_frequencies[1] / (2.0 * math.pi) == pytest.approx(0.30, rel=1e-6)
+    assert natural_frequencies[0] ** 2 == pytest.approx(pendulum, rel=1e-6)
+
+
+def test_coupled_lateral_and_rotational_modes_with_attach_arm():
+    arm = 0.1
+    p = undamped(attach_arm=arm)
+    vehicle = equilibrium_vehicle(p)
+    computed = scipy.linalg.eigvals(numerical_jacobian(vehicle, vehicle.state_vector(), -p.cm_offset))
+    # Small-motion model in (Y, q): the tether pulls the attach point, at
+    # lateral position Y - a q, back toward the X axis with stiffness T/l0.
+    tension, span = p.equilibrium_tension, p.equilibrium_tether_span
+    stiffness = np.array(
+        [
+            [tension / span, -arm * tension / span],
+            [-arm * tension / span, arm * tension + arm**2 * tension / span],
+        ]
+    )
+    mass_matrix = np.diag([p.mass, p.inertia])
+    lateral_rotational = scipy.linalg.eigh(stiffness, mass_matrix, eigvals_only=True)
+    expected_squares = np.sort(np.concatenate([lateral_rotational, [p.spring_stiffness / p.mass]]))
+    computed_squares = np.sort(np.unique(np.round(-(computed**2).real, 12)))
+    assert np.allclose(computed_squares, expected_squares, rtol=1e-6, atol=0)
+
+
+# --- (2) spring period ----------------------------------------------------
+
+
+def upward_zero_crossings(times, values):
+    times, values = np.asarray(times), np.asarray(values)
+    crossings = np.nonzero((values[:-1] < 0.0) & (values[1:] >= 0.0))[0]
+    fractions = -values[crossings] / (values[crossings + 1] - values[crossings])
+    return times[crossings] + fractions * (times[crossings + 1] - times[crossings])
+
+
+def test_free_longitudinal_oscillation_has_the_spring_period():
+    vehicle = displaced(equilibrium_vehicle(undamped()), position_x=1e-3)
+    step = 0.01
+    times, displacements = [0.0], [vehicle.x]
+    for index in range(3500):
+        vehicle.step(index * step, step, -DEFAULTS.cm_offset)
+        times.append(vehicle.time)
+        displacements.append(vehicle.x)
+        assert not vehicle.slack
+    crossings = upward_zero_crossings(times, displacements)
+    period = (crossings[-1] - crossings[0]) / (len(crossings) - 1)
+    assert len(crossings) >= 10
+    assert period == pytest.approx(1.0 / 0.30, rel=1e-4)
+    assert max(np.abs(displacements)) == pytest.approx(1e-3, rel=1e-6)
+
+
+# --- (3) energy -----------------------------------------------------------
+
+
+def energy_drift(max_step, duration=20.0, step=0.1):
+    vehicle = AirBearingVehicle(undamped(max_step=max_step), attach_point=0.0)
+    displaced(vehicle, position_x=1e-3, position_y=0.01, velocity_y=1e-3)
+    initial = vehicle.energy()
+    drift = 0.0
+    for index in range(round(duration / step)):
+        vehicle.step(index * step, step, 0.0)
+        drift = max(drift, abs(vehicle.energy() - initial))
+    return drift
+
+
+def test_energy_is_conserved_to_runge_kutta_order():
+    drifts = [energy_drift(max_step) for max_step in (0.1, 0.05, 0.025)]
+    # Fourth order at least: halving h divides the error by 2**4 = 16 or more.
+    assert drifts[0] / drifts[1] > 14.0
+    assert drifts[1] / drifts[2] > 14.0
+    assert drifts[2] < 1e-10
+
+
+def test_damping_dissipates_energy():
+    vehicle = displaced(AirBearingVehicle(attach_point=0.0), position_x=1e-3, rate=1e-4)
+    energies = [vehicle.energy()]
+    for index in range(100):
+        vehicle.step(index * 0.1, 0.1, 0.0)
+        energies.append(vehicle.energy())
+    assert np.all(np.diff(energies) < 0.0)
+
+
+# --- (4) constant attach point offset -------------------------------------
+
+
+@pytest.mark.parametrize("attach_point", [1e-3, -2e-3])
+def test_constant_offset_gives_parabolic_attitude_for_short_times(attach_point):
+    p = undamped()
+    lever = attach_point + p.cm_offset
+    for duration in (0.1, 0.2, 0.5):
+        vehicle = AirBearingVehicle(p, attach_point=attach_point)
+        vehicle.step(0.0, duration, attach_point)
+        predicted_change = 0.5 * lever / 15.0 * duration**2
+        assert vehicle.attitude - p.initial_attitude == pytest.approx(predicted_change, rel=2e-5)
+        assert vehicle.rate == pytest.approx(lever / 15.0 * duration, rel=2e-5)
+
+
+def test_long_run_matches_solve_ivp_on_independently_written_equations():
+    p = DEFAULTS
+    attach_point = 0.5e-3
+    vehicle = displaced(AirBearingVehicle(p, attach_point=attach_point), position_x=2e-4, position_y=5e-3)
+    initial = np.array(vehicle.state_vector())
+    step, count = 0.5, 120
+    sample_times = step * np.arange(1, count + 1)
+    reference = scipy.integrate.solve_ivp(
+        reference_rhs(p, attach_point),
+        (0.0, sample_times[-1]),
+        initial,
+        method="DOP853",
+        t_eval=sample_times,
+        rtol=1e-13,
+        atol=1e-16,
+    )
+    assert reference.success
+    simulated = []
+    for index in range(count):
+        vehicle.step(index * step, step, attach_point)
+        simulated.append(vehicle.state_vector())
+    simulated = np.array(simulated)
+    assert simulated[-1, 2] > 0.05  # a large, nonlinear attitude excursion
+    for component in range(6):
+        scale = np.max(np.abs(reference.y[component]))
+        assert np.max(np.abs(simulated[:, component] - reference.y[component])) < 1e-9 * scale
+
+
+# --- (5) slack tether -----------------------------------------------------
+
+
+def test_vehicle_pushed_toward_the_wall_goes_slack_and_comes_back():
+    p = undamped(initial_attitude=0.0)
+    vehicle = displaced(AirBearingVehicle(p, attach_point=0.0), velocity_x=-0.05)
+    step = 0.05
+    slack_seen = taut_again = False
+    for index in range(600):
+        rate_before, velocity_before = vehicle.rate, vehicle.state_vector()[3]
+        vehicle.step(index * step, step, 0.0)
+        state = vehicle.state_vector()
+        assert all(math.isfinite(value) for value in state)
+        if vehicle.slack:
+            assert vehicle.tension == 0.0 and vehicle.torque == 0.0
+            if slack_seen:
+                # Free flight over a whole step: only the in-plane gravity acts.
+                assert vehicle.rate == rate_before
+                assert state[3] - velocity_before == pytest.approx(p.tilt_gravity * step, rel=1e-9)
+            slack_seen = True
+        elif slack_seen:
+            taut_again = True
+            assert vehicle.tension > 0.0
+    assert slack_seen and taut_again
+    assert math.isfinite(vehicle.tether_angle)
+
+
+# --- outputs --------------------------------------------------------------
+
+
+def test_outputs_describe_the_geometry():
+    vehicle = displaced(equilibrium_vehicle(DEFAULTS), position_y=0.02, position_x=3e-4)
+    span = DEFAULTS.equilibrium_tether_span
+    assert vehicle.y == 0.02
+    assert vehicle.x == pytest.approx(3e-4, rel=1e-9)
+    # P is at +Y, so the tether, seen from the vehicle toward the wall, is
+    # rotated counterclockwise from -X.
+    assert vehicle.tether_angle == pytest.approx(math.atan2(0.02, span + 3e-4), rel=1e-12)
+    stretched = math.hypot(span + 3e-4, 0.02) - DEFAULTS.tether_length - DEFAULTS.spring_free_length
+    assert vehicle.tension == pytest.approx(DEFAULTS.spring_stiffness * stretched, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("step_size", "expected"),
+    [(0.01, 1), (0.05, 1), (0.0500001, 2), (0.15, 3), (0.5, 10), (0.1 + 0.2, 6)],
+)
+def test_substep_count_tolerates_round_off(step_size, expected):
+    assert AirBearingVehicle().substep_count(step_size) == expected
+
+
+def test_one_long_step_equals_the_same_substeps_taken_one_by_one():
+    long_step = AirBearingVehicle(attach_point=1e-3)
+    long_step.step(0.0, 0.5, 1e-3)
+    short_steps = AirBearingVehicle(attach_point=1e-3)
+    for index in range(10):
+        short_steps.step(index * 0.05, 0.05, 1e-3)
+    assert np.allclose(long_step.state_vector(), short_steps.state_vector(), rtol=1e-13, atol=1e-18)
+
+
+# --- (6) validation -------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("mass", -1.0),
+        ("mass", 0.0),
+        ("mass", math.nan),
+        ("table_tilt", 0.0),
+        ("table_tilt", math.pi / 2),
+        ("gravity", math.inf),
+        ("inertia", 0.0),
+        ("tether_length", -2.0),
+        ("spring_free_length", 0.0),
+        ("spring_stiffness", -1.0),
+        ("cm_offset", math.nan),
+        ("attach_arm", -math.inf),
+        ("translational_damping", -1e-3),
+        ("rotational_damping", math.nan),
+        ("disturbance_torque_psd", -1.0),
+        ("seed", -1),
+        ("seed", 1.5),
+        ("initial_attitude", math.inf),
+        ("initial_rate", math.nan),
+        ("max_step", 0.0),
+        ("mass", "50"),
+    ],
+)
+def test_invalid_parameters_are_refused_with_a_message_naming_them(field, value):
+    parameters = replace(DEFAULTS, **{field: value})
+    with pytest.raises(ParameterError, match=field):
+        parameters.validate()
+    with pytest.raises(ParameterError, match=field):
+        AirBearingVehicle(parameters)
+
+
+def test_parameter_error_message_has_value_and_unit():
+    with pytest.raises(ParameterError) as caught:
+        replace(DEFAULTS, mass=-1.0).validate()
+    assert str(caught.value) == "mass must be positive and finite, got -1.0 kg"
+
+
+@pytest.mark.parametrize(
+    ("arguments", "name"),
+    [
+        ((0.0, 0.05, math.nan), "attach_point"),
+        ((0.0, 0.05, math.inf), "attach_point"),
+        ((math.nan, 0.05, 0.0), "time"),
+        ((0.0, math.nan, 0.0), "step_size"),
+        ((0.0, 0.0, 0.0), "step_size"),
+        ((0.0, -0.05, 0.0), "step_size"),
+    ],
+)
+def test_invalid_inputs_are_refused(arguments, name):
+    vehicle = AirBearingVehicle()
+    before = vehicle.get_state()
+    with pytest.raises(InputError, match=name):
+        vehicle.step(*arguments)
+    assert vehicle.get_state() == before
+    with pytest.raises(InputError, match="attach_point"):
+        vehicle.initialize(math.nan)
+
+
+def test_state_of_another_model_or_with_nan_is_refused():
+    vehicle = AirBearingVehicle()
+    with pytest.raises(ParameterError):
+        vehicle.set_state({"model": "StepperTable"})
+    state = vehicle.get_state()
+    state["rate"] = math.nan
+    with pytest.raises(ParameterError, match="rate"):
+        vehicle.set_state(state)
+
+
+# --- (7) state round trip -------------------------------------------------
+
+
+def run(vehicle, start_time, count, step=0.5):
+    history = []
+    for index in range(count):
+        attach_point = 1e-3 * math.sin(0.3 * (start_time + index * step))
+        vehicle.step(start_time + index * step, step, attach_point)
+        history.append(vehicle.get_state())
+    return history
+
+
+def test_save_continue_restore_continue_is_bit_for_bit_identical():
+    parameters = replace(DEFAULTS, disturbance_torque_psd=1e-9, seed=77)
+    vehicle = AirBearingVehicle(parameters, attach_point=0.0)
+    run(vehicle, 0.0, 10)
+    saved_json = json.dumps(vehicle.get_state())
+    first = run(vehicle, 5.0, 10)
+
+    vehicle.set_state(json.loads(saved_json))
+    second = run(vehicle, 5.0, 10)
+    fresh = AirBearingVehicle(parameters, attach_point=0.0)
+    fresh.set_state(json.loads(saved_json))
+    third = run(fresh, 5.0, 10)
+    assert json.dumps(first) == json.dumps(second) == json.dumps(third)
+    outputs = ("attitude", "rate", "tension", "torque", "x", "y", "tether_angle", "slack", "disturbance_torque")
+    assert [getattr(vehicle, name) for name in outputs] == [getattr(fresh, name) for name in outputs]
+
+
+def test_state_is_plain_json():
+    state = AirBearingVehicle().get_state()
+    assert json.loads(json.dumps(state)) == state
+
+
+# --- (8) disturbance torque -----------------------------------------------
+
+
+def disturbance_history(parameters, count, step):
+    vehicle = AirBearingVehicle(parameters)
+    torques = []
+    for index in range(count):
+        vehicle.step(index * step, step, 0.0)
+        torques.append(vehicle.disturbance_torque)
+    return np.array(torques), vehicle
+
+
+def test_disturbance_is_deterministic_for_a_seed():
+    parameters = replace(DEFAULTS, disturbance_torque_psd=1e-8, seed=3)
+    first, first_vehicle = disturbance_history(parameters, 50, 0.5)
+    second, second_vehicle = disturbance_history(parameters, 50, 0.5)
+    other, other_vehicle = disturbance_history(replace(parameters, seed=4), 50, 0.5)
+    assert first.tobytes() == second.tobytes()
+    assert first_vehicle.get_state() == second_vehicle.get_state()
+    assert not np.any(first == other)
+    assert first_vehicle.attitude != other_vehicle.attitude
+
+
+@pytest.mark.parametrize("max_step", [0.05, 0.02])
+def test_disturbance_rms_matches_intensity_over_substep(max_step):
+    psd = 1e-8
+    parameters = replace(DEFAULTS, disturbance_torque_psd=psd, max_step=max_step)
+    torques, _ = disturbance_history(parameters, 20000, max_step)
+    expected_rms = math.sqrt(psd / max_step)
+    # The rms estimate of 20000 samples has a relative standard error of 0.5 %.
+    assert np.sqrt(np.mean(torques**2)) == pytest.approx(expected_rms, rel=0.025)
+    assert abs(np.mean(torques)) < 4.0 * expected_rms / math.sqrt(len(torques))
+
+
+def test_disturbance_drives_attitude_like_a_random_walk_in_rate():
+    # With q'' = tau_d / I and white tau_d of intensity S, Var(rate) = S t / I^2.
+    psd, duration, runs = 1e-6, 2.0, 400
+    parameters = undamped(disturbance_torque_psd=psd, initial_attitude=0.0)
+    rates = []
+    for seed in range(runs):
+        vehicle = AirBearingVehicle(replace(parameters, seed=seed), attach_point=-parameters.cm_offset)
+        vehicle.step(0.0, duration, -parameters.cm_offset)
+        rates.append(vehicle.rate)
+    expected_std = math.sqrt(psd * duration) / parameters.inertia
+    # sample std of 400 values: relative standard error about 3.5 %
+    assert np.std(rates) == pytest.approx(expected_std, rel=0.15)
