@@ -81,9 +81,15 @@ def discretize_cost(F, G, A, B, T) -> Tuple[Matrix, Matrix, Matrix, Matrix, Matr
 
         E = exp([[-Faᵀ, Qa], [0, Fa]] T),   Φa = E₂₂,   W = Φaᵀ E₁₂.
 
+    ``E₁₁ = e^(-Faᵀ T)`` grows like ``e^(T/τ)``: for a fast actuator
+    (τ = 0.01 s, T = 0.5 s: e^50) the product ``Φaᵀ E₁₂`` keeps no correct
+    digit.  The formula is therefore applied over ``T / 2^s`` and the period
+    doubled exactly (:func:`controller_fmu.linalg.exp_and_gramian`).
+
     The cross term ``Nd`` is kept: the state moves during the period under the
-    held input, and dropping ``Nd`` moves the design's roots (for the paper's
-    plant, the real root near z = -0.02 becomes +0.044).
+    held input, and dropping it moves the design's roots: for the paper's
+    plant the real root z = -0.021 becomes +0.074 without ``Nd`` (and +0.044
+    with the naive weights ``Qd = A T``, ``Rd = B T``).
 
     Parameters
     ----------
@@ -115,16 +121,10 @@ def discretize_cost(F, G, A, B, T) -> Tuple[Matrix, Matrix, Matrix, Matrix, Matr
     A = _matrix(A, "A", n, n)
     B = _matrix(B, "B", m, m)
     period = _sample_period(T)
-    size = n + m
     augmented = la.block([[F, G], [la.zeros(m, n), la.zeros(m, m)]])
     augmented_weight = la.block([[A, la.zeros(n, m)], [la.zeros(m, n), B]])
-    exponential = la.expm(la.scale(period, la.block([
-        [la.scale(-1.0, la.transpose(augmented)), augmented_weight],
-        [la.zeros(size, size), augmented],
-    ])))
-    transition = la.submatrix(exponential, slice(size, None), slice(size, None))
-    weight = la.symmetric_part(la.matmul(la.transpose(transition),
-                                         la.submatrix(exponential, slice(None, size), slice(size, None))))
+    transition, weight = la.exp_and_gramian(augmented, augmented_weight, period)
+    weight = la.symmetric_part(weight)
     return (
         la.submatrix(transition, slice(None, n), slice(None, n)),
         la.submatrix(transition, slice(None, n), slice(n, None)),
@@ -174,9 +174,10 @@ def solve_dare(Phi, Gamma, Q, R, N=None) -> Matrix:
     Raises
     ------
     InputError
-        On a shape mismatch or non-finite entry, a singular ``R + Γᵀ X Γ``, or
-        when the iteration has not converged in 100 000 steps (``(Φ, Γ)`` not
-        stabilizable or the cost not detectable).
+        On a shape mismatch or non-finite entry, a singular ``R + Γᵀ X Γ``,
+        when the iteration diverges (``(Φ, Γ)`` not stabilizable) or when it
+        has not converged in 100 000 steps (a mode on the unit circle that the
+        cost sees but the input cannot move).
     """
     Phi = _square_matrix(Phi, "Phi")
     n = len(Phi)
@@ -197,6 +198,8 @@ def solve_dare(Phi, Gamma, Q, R, N=None) -> Matrix:
             Q))
         change = la.max_abs(la.subtract(following, solution))
         solution = following
+        if not math.isfinite(change):
+            raise InputError("Phi, Gamma, Q: Riccati iteration diverged: (Phi, Gamma) not stabilizable")
         if change <= _RICCATI_TOLERANCE * la.max_abs(solution):
             return solution
     raise InputError(f"Phi, Gamma, Q: Riccati iteration did not converge in {_RICCATI_MAX_ITERATIONS} "
@@ -256,7 +259,10 @@ def discretize_process_noise(F, Gd, Qw, T) -> Tuple[Matrix, Matrix]:
 
     read off one exponential:
 
-        E = exp([[-F, Gd Qw Gdᵀ], [0, Fᵀ]] T),   Φ = E₂₂ᵀ,   Qd = Φ E₁₂.
+        E = exp([[-F, Gd Qw Gdᵀ], [0, Fᵀ]] T),   Φ = E₂₂ᵀ,   Qd = Φ E₁₂,
+
+    evaluated over ``T / 2^s`` and doubled with ``Qd(2h) = Qd(h) + Φ(h) Qd(h)
+    Φ(h)ᵀ`` (:func:`controller_fmu.linalg.exp_and_gramian`).
 
     A state the noise cannot reach through ``F`` gets an exactly zero row and
     column in ``Qd`` (the Taylor-series exponential keeps structural zeros).
@@ -288,12 +294,8 @@ def discretize_process_noise(F, Gd, Qw, T) -> Tuple[Matrix, Matrix]:
     Qw = _matrix(Qw, "Qw", len(Gd[0]), len(Gd[0]))
     period = _sample_period(T)
     continuous_covariance = la.matmul(la.matmul(Gd, Qw), la.transpose(Gd))
-    exponential = la.expm(la.scale(period, la.block([
-        [la.scale(-1.0, F), continuous_covariance],
-        [la.zeros(n, n), la.transpose(F)],
-    ])))
-    Phi = la.transpose(la.submatrix(exponential, slice(n, None), slice(n, None)))
-    Qd = la.symmetric_part(la.matmul(Phi, la.submatrix(exponential, slice(None, n), slice(n, None))))
+    Phi_t, Qd = la.exp_and_gramian(la.transpose(F), continuous_covariance, period)
+    Phi, Qd = la.transpose(Phi_t), la.symmetric_part(Qd)
     return Phi, Qd
 
 

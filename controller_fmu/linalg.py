@@ -159,19 +159,62 @@ def expm(a: Matrix) -> Matrix:
     Structurally zero entries of ``e^a`` come out exactly zero (see the
     module docstring).
     """
-    n = len(a)
-    norm = norm_1(a)
-    squarings = max(0, math.ceil(math.log2(norm / _TAYLOR_NORM_LIMIT))) if norm > 0.0 else 0
-    scaled = scale(2.0 ** -squarings, a)
-    result = identity(n)
-    term = identity(n)
+    squarings = _squarings_needed(norm_1(a))
+    result = _taylor_exp(scale(2.0 ** -squarings, a))
+    for _ in range(squarings):
+        result = matmul(result, result)
+    return result
+
+
+def exp_and_gramian(f: Matrix, q: Matrix, t: float) -> tuple:
+    """``e^(f t)`` and ``W = ∫₀ᵗ e^(fᵀ s) q e^(f s) ds`` for ``t > 0``, also for stiff ``f``.
+
+    Van Loan's formula reads both off one exponential,
+
+        E = exp([[-fᵀ, q], [0, f]] h),   e^(f h) = E₂₂,   W(h) = E₂₂ᵀ E₁₂,
+
+    but ``E₁₁ = e^(-fᵀ h)`` grows like ``e^(h/τ)`` for a fast stable mode of
+    time constant ``τ``, and for ``h ≫ τ`` the product ``E₂₂ᵀ E₁₂`` loses
+    all digits to cancellation (at ``h/τ = 50`` nothing is left).  So the
+    formula is applied at the step ``h = t / 2^s`` that brings the 1-norm of
+    the block matrix to at most 1/2 (the growth is then at most ``e^(1/2)``),
+    and the step is doubled exactly ``s`` times with
+
+        e^(f 2h) = e^(f h)²,   W(2h) = W(h) + e^(fᵀ h) W(h) e^(f h),
+
+    which adds positive semidefinite terms and cancels nothing.  Only
+    products and sums are used, so structural zeros stay exact.
+
+    Returns
+    -------
+    (e^(f t), W) : tuple of two matrices
+    """
+    n = len(f)
+    van_loan = block([[scale(-1.0, transpose(f)), q], [zeros(n, n), f]])
+    doublings = _squarings_needed(t * norm_1(van_loan))
+    exponential = _taylor_exp(scale(t * 2.0 ** -doublings, van_loan))
+    transition = submatrix(exponential, slice(n, None), slice(n, None))
+    gramian = matmul(transpose(transition), submatrix(exponential, slice(None, n), slice(n, None)))
+    for _ in range(doublings):
+        gramian = add(gramian, matmul(matmul(transpose(transition), gramian), transition))
+        transition = matmul(transition, transition)
+    return transition, gramian
+
+
+def _squarings_needed(norm: float) -> int:
+    """The smallest ``s ≥ 0`` with ``norm / 2^s ≤ 1/2``."""
+    return max(0, math.ceil(math.log2(norm / _TAYLOR_NORM_LIMIT))) if norm > 0.0 else 0
+
+
+def _taylor_exp(a: Matrix) -> Matrix:
+    """``Σ_k a^k / k!`` until a term no longer changes the sum (for ``‖a‖₁ ≤ 1/2``)."""
+    result = identity(len(a))
+    term = identity(len(a))
     for k in range(1, _TAYLOR_MAX_TERMS + 1):
-        term = scale(1.0 / k, matmul(term, scaled))
+        term = scale(1.0 / k, matmul(term, a))
         result = add(result, term)
         if max_abs(term) <= _EPSILON * max_abs(result):
             break
-    for _ in range(squarings):
-        result = matmul(result, result)
     return result
 
 

@@ -18,21 +18,22 @@ class PointingController(Fmi2Slave):
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
+    _defaults = ControllerDesign()
     VARIABLES = (
-        parameter("sample_period", 0.5, "s", "Sample period T; a whole multiple of the communication step [s]"),
-        parameter("tension_over_inertia", 1.0 / 15.0, "1/(m.s2)", "F0/I of the design model, Eq. (1) [1/(m.s2)]"),
-        parameter("time_constant", 0.2, "s", "Actuator lag tau of the design model, Eq. (2); 0 ignores it [s]"),
-        parameter("weight_attitude", 100.0, None, "State weight on q in the continuous cost [rad^-2]"),
-        parameter("weight_rate", 1.0, None, "State weight on dq/dt [(rad/s)^-2]"),
-        parameter("weight_integral", 5.0, None, "State weight on the integral e [(rad.s)^-2]"),
-        parameter("weight_attach_point", 1.0, None, "State weight on r [m^-2]"),
-        parameter("control_weight", 1.0, None, "Control weight B on r_d [m^-2]"),
-        parameter("noise_ratio", 0.5, None,
+        parameter("sample_period", _defaults.sample_period, "s", "Sample period T; a whole multiple of the communication step [s]"),
+        parameter("tension_over_inertia", _defaults.tension_over_inertia, "1/(m.s2)", "F0/I of the design model, Eq. (1) [1/(m.s2)]"),
+        parameter("time_constant", _defaults.time_constant, "s", "Actuator lag tau of the design model, Eq. (2); 0 ignores it [s]"),
+        parameter("weight_attitude", _defaults.weight_attitude, None, "State weight on q in the continuous cost [rad^-2]"),
+        parameter("weight_rate", _defaults.weight_rate, None, "State weight on dq/dt [(rad/s)^-2]"),
+        parameter("weight_integral", _defaults.weight_integral, None, "State weight on the integral e [(rad.s)^-2]"),
+        parameter("weight_attach_point", _defaults.weight_attach_point, None, "State weight on r [m^-2]"),
+        parameter("control_weight", _defaults.control_weight, None, "Control weight B on r_d [m^-2]"),
+        parameter("noise_ratio", _defaults.noise_ratio, None,
                   "The paper's 'R/Q': process over measurement noise intensity of the estimator design "
                   "(Qw/Rv; larger is a faster estimator)"),
-        parameter("estimate_cm", True, None, "Estimate the mass-center offset (G_d = [0 1 4]); "
+        parameter("estimate_cm", _defaults.estimate_cm, None, "Estimate the mass-center offset (G_d = [0 1 4]); "
                   "false gives G_d = [0 1 0]", kind="Boolean"),
-        parameter("cm_noise_gain", 4.0, None, "Third entry of G_d, the process noise on the mass-center state"),
+        parameter("cm_noise_gain", _defaults.cm_noise_gain, None, "Third entry of G_d, the process noise on the mass-center state"),
         real_input("measurement", 0.0, "rad", "Measured attitude y [rad]"),
         real_output("command", "m", "Commanded attach point r_d [m]", "discrete"),
         real_output("attitude_prior", "rad", "Attitude estimate before the measurement, q_bar(n) [rad]", "discrete"),

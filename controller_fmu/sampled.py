@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from controller_fmu.controller import PointingController
-from controller_fmu.design import ControllerDesign, design
+from controller_fmu.design import ControllerDesign
 from controller_fmu.errors import InputError, ParameterError
 
 # relative tolerance for "this time is a sample instant" (host times are n*h in floating point)
@@ -40,9 +40,8 @@ class SampledController:
         parameters.validate()
         self.parameters = parameters
         self.controller = PointingController(parameters)
-        gains = design(parameters)
-        self.K1, self.K2, self.K3, self.K4 = gains.K
-        self.L1, self.L2, self.L3 = gains.L
+        self.K1, self.K2, self.K3, self.K4 = self.controller.gains.K
+        self.L1, self.L2, self.L3 = self.controller.gains.L
         self.last_sample = -1
         for name in OUTPUTS:
             setattr(self, name, 0.0)

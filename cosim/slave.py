@@ -49,7 +49,7 @@ UNITS = {u.name: u for u in (
     UnitDefinition("N/m", (("kg", 1), ("s", -2))),
     UnitDefinition("N.s/m", (("kg", 1), ("s", -1))),
     UnitDefinition("N.m.s/rad", (("kg", 1), ("m", 2), ("s", -1), ("rad", -1))),
-    UnitDefinition("N2.m2/s", (("kg", 2), ("m", 4), ("s", -3))),
+    UnitDefinition("N2.m2.s", (("kg", 2), ("m", 4), ("s", -3))),
     UnitDefinition("1/(m.s2)", (("m", -1), ("s", -2))),
     UnitDefinition("m/rad", (("m", 1), ("rad", -1))),
     UnitDefinition("m.s/rad", (("m", 1), ("s", 1), ("rad", -1))),
@@ -191,7 +191,7 @@ class ModelSlave(Fmi2Slave):
         try:
             action(*args)
         except ValueError as error:
-            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
+            self.log(str(error), Fmi2Status.error)
             raise
 
     def _get_fmu_state(self):

@@ -75,6 +75,7 @@ class Slave:
         self.inputs = _Buffers([v for v in model_description.modelVariables if v.causality == "input"])
         self.outputs = _Buffers([v for v in model_description.modelVariables if v.causality == "output"])
         self.time = 0.0
+        self.failed = False
         # the callbacks must outlive the instance: ctypes does not keep them alive
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log_message)
@@ -82,7 +83,7 @@ class Slave:
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._callbacks.componentEnvironment = None
-        self._call("instantiate", self.fmu.instantiate, callbacks=self._callbacks)
+        self._call("instantiate", self.fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
 
     def _log_message(self, environment, instance_name, status, category, message):
         self._log.append(LogRecord(self.name, _STATUS[status] if 0 <= status < 6 else str(status),
@@ -93,15 +94,19 @@ class Slave:
         try:
             return function(*args, **kwargs)
         except FMICallException as error:
+            self.failed = True
             raise CosimError(f"{self.name}: {what} failed at t = {self.time!r} s{self._last_error()}"
                              f" ({error})") from None
         except Exception as error:  # fmpy raises plain Exception when instantiation fails
             raise CosimError(f"{self.name}: {what} failed{self._last_error()} ({error})") from None
 
     def _last_error(self) -> str:
-        for record in reversed(self._log):
-            if record.component == self.name and record.status in ("ERROR", "FATAL"):
-                return ": " + record.message.strip().splitlines()[-1]
+        # the model's own message (ERROR) says more than pythonfmu's generic FATAL that follows it
+        mine = [r for r in self._log if r.component == self.name]
+        for status in ("ERROR", "FATAL"):
+            for record in reversed(mine):
+                if record.status == status and record.message.strip():
+                    return ": " + record.message.strip().splitlines()[-1]
         return ""
 
     # setup
@@ -162,6 +167,10 @@ class Slave:
         self.get_outputs()
 
     def terminate(self) -> None:
+        # after an error or a fatal status the instance may only be freed, and pythonfmu has
+        # already released its Python object: calling into it again would crash the host
+        if self.failed:
+            return
         try:
             self.fmu.terminate()
         finally:

@@ -182,11 +182,13 @@ def build_system(structure: SystemStructure, parameter_set: Optional[str] = None
         _check_connectors(structure, slaves)
         links = _check_connection_types(structure, slaves)
         applied = _apply_parameters(slaves, values)
-        for slave in slaves.values():
-            slave.initialize(start_time, stop_time)
         outgoing = {name: [link for link in links if link.source is slave] for name, slave in slaves.items()}
-        for link in links:
-            link.transfer()
+        # initialize in stepping order, passing each one's initial outputs on, so that for example
+        # the sensor's first measurement sees the vehicle's initial attitude
+        for name, slave in slaves.items():
+            slave.initialize(start_time, stop_time)
+            for link in outgoing[name]:
+                link.transfer()
         return System(slaves, links, outgoing, applied, log)
     except BaseException:
         for slave in slaves.values():

@@ -16,7 +16,7 @@ class AirBearingVehicle(Fmi2Slave):
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
-    _defaults = vehicle.VehicleParameters()
+    _defaults = vehicle.AirBearingVehicleParameters()
     VARIABLES = (
         parameter("mass", _defaults.mass, "kg", "Vehicle mass m [kg]"),
         parameter("inertia", _defaults.inertia, "kg.m2", "Moment of inertia I about the mass center [kg.m2]"),
@@ -33,8 +33,8 @@ class AirBearingVehicle(Fmi2Slave):
                   "Viscous air-film damping of translation [N.s/m]"),
         parameter("rotational_damping", _defaults.rotational_damping, "N.m.s/rad",
                   "Viscous air-film damping of rotation [N.m.s/rad]"),
-        parameter("disturbance_torque_psd", _defaults.disturbance_torque_psd, "N2.m2/s",
-                  "Spectral density of a white disturbance torque (0: none) [N2.m2/s]"),
+        parameter("disturbance_torque_psd", _defaults.disturbance_torque_psd, "N2.m2.s",
+                  "Spectral density of a white disturbance torque (0: none) [N2.m2.s]"),
         parameter("seed", _defaults.seed, None, "Seed of the disturbance-torque generator", kind="Integer"),
         parameter("initial_attitude", _defaults.initial_attitude, "rad", "Attitude q at the start [rad]"),
         parameter("initial_rate", _defaults.initial_rate, "rad/s", "Attitude rate at the start [rad/s]"),
@@ -52,4 +52,4 @@ class AirBearingVehicle(Fmi2Slave):
     INPUTS = ("attach_point",)
 
     def make_model(self, parameters):
-        return vehicle.AirBearingVehicleModel(vehicle.VehicleParameters(**parameters), self.attach_point)
+        return vehicle.AirBearingVehicle(vehicle.AirBearingVehicleParameters(**parameters), self.attach_point)

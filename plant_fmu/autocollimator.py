@@ -114,13 +114,13 @@ class Autocollimator:
 
     MODEL_NAME = "Autocollimator"
 
-    def __init__(self, parameters=None):
+    def __init__(self, parameters=None, attitude=0.0):
         self.parameters = AutocollimatorParameters() if parameters is None else parameters
         self.parameters.validate()
         self._noise = GaussianNoise(self.parameters.seed)
         self.time = 0.0
-        self.measurement = 0.0
-        self._set_optics(0.0)
+        # the output at the start is already a measurement of the initial attitude
+        self._measure(require_finite_input("attitude", attitude, "rad"))
 
     def _set_optics(self, attitude):
         """Compute the spot position, detector energies, signal and in_range flag.
@@ -164,12 +164,15 @@ class Autocollimator:
         time = require_finite_input("time", time, "s")
         step_size = require_step_size(step_size)
         attitude = require_finite_input("attitude", attitude, "rad")
+        self._measure(attitude)
+        self.time = time + step_size
+
+    def _measure(self, attitude):
         self._set_optics(attitude)
         # A sample is drawn even with zero noise so the generator sequence
         # does not depend on noise_rms.
         noise = self._noise.normal()
         self.measurement = self.detector_signal * self.parameters.dynamic_range + self.parameters.noise_rms * noise
-        self.time = time + step_size
 
     def get_state(self):
         """Return the complete model state as a JSON-serializable dict."""

@@ -1,14 +1,10 @@
 """FMU script of the Autocollimator: the split-detector attitude sensor."""
-import math
-
 from pythonfmu import DefaultExperiment
 
 # pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
 from cosim.slave import ModelSlave as Fmi2Slave
 from cosim.slave import boolean_output, parameter, real_input, real_output
-from plant_fmu.autocollimator import AutocollimatorModel, AutocollimatorParameters
-
-ARCSEC = math.pi / 648000.0
+from plant_fmu import autocollimator
 
 
 class Autocollimator(Fmi2Slave):
@@ -20,11 +16,12 @@ class Autocollimator(Fmi2Slave):
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
+    _defaults = autocollimator.AutocollimatorParameters()
     VARIABLES = (
-        parameter("focal_length", 0.2, "m", "Focal length f of the objective lens [m]"),
-        parameter("range", math.radians(0.5), "rad", "Linear range of the sensor on each side [rad]"),
-        parameter("noise_rms", 0.75 * ARCSEC, "rad", "Rms of the white measurement noise [rad]"),
-        parameter("seed", 1, None, "Seed of the measurement-noise generator", kind="Integer"),
+        parameter("focal_length", _defaults.focal_length, "m", "Focal length f of the objective lens [m]"),
+        parameter("dynamic_range", _defaults.dynamic_range, "rad", "Linear range of the sensor on each side [rad]"),
+        parameter("noise_rms", _defaults.noise_rms, "rad", "Rms of the white measurement noise [rad]"),
+        parameter("seed", _defaults.seed, None, "Seed of the measurement-noise generator", kind="Integer"),
         real_input("attitude", 0.0, "rad", "Vehicle attitude q [rad]"),
         real_output("measurement", "rad", "Measured attitude y [rad]"),
         boolean_output("in_range", "The spot is within the linear range of the split detector"),
@@ -33,4 +30,4 @@ class Autocollimator(Fmi2Slave):
     INPUTS = ("attitude",)
 
     def make_model(self, parameters):
-        return AutocollimatorModel(AutocollimatorParameters(**parameters))
+        return autocollimator.Autocollimator(autocollimator.AutocollimatorParameters(**parameters), self.attitude)

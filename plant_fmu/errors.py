@@ -6,6 +6,7 @@ wrong with it, e.g. ``mass must be positive and finite, got -1.0 kg``.
 """
 
 import math
+import numbers
 
 
 class ParameterError(ValueError):
@@ -24,17 +25,13 @@ def _describe(value, unit):
 def _as_real(error_type, name, value, unit):
     """Return ``value`` as a float, refusing bools, strings and other non-numbers.
 
-    Bools are refused although ``float(True)`` works, because a flag passed
-    where a length or a time is expected is always a wiring mistake.
+    Bools and numeric strings are refused although ``float()`` accepts them,
+    because a flag or text passed where a length or a time is expected is
+    always a wiring mistake.
     """
-    if isinstance(value, bool):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise error_type(f"{name} must be a real number, got {_describe(value, unit)}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise error_type(
-            f"{name} must be a real number, got {_describe(value, unit)}"
-        ) from None
+    return float(value)
 
 
 def require_finite(name, value, unit=""):

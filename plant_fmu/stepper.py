@@ -16,7 +16,11 @@ the target
 table by :math:`\min(|r^* - r|,\; v\,h)` toward it, :math:`v` being the slew
 speed and :math:`h` the step size.  The motion is piecewise linear in time
 and is computed exactly, so the position does not depend on how a time
-interval is split into steps (up to float round-off).
+interval is split into steps (up to float round-off).  The table lands
+exactly on :math:`r^*` at arrival; a remainder below ``ARRIVAL_TOLERANCE``
+resolution steps beyond one step's reach counts as arrived, so round-off
+summed over many short steps never leaves a sliver of the move for an
+extra step.
 
 With ``lag_model`` the table follows instead the paper's linear model
 Eq. (2), :math:`\tau \dot r + r = r_d` with :math:`r_d = \mathrm{clip}(u, -L, L)`
@@ -40,6 +44,11 @@ from plant_fmu.errors import (
 )
 
 INCH = 0.0254  # m, exact by definition
+
+# A move ends when the target is within one step's reach plus this fraction
+# of the resolution, so that the round-off accumulated over many short steps
+# cannot leave a sliver of a move for one more step.
+ARRIVAL_TOLERANCE = 1e-6
 
 # travel_limit / resolution may fall short of an integer by this relative
 # round-off and still count as that many whole steps (0.0508 / 2.54e-6).
@@ -195,7 +204,7 @@ class StepperTable:
             self.target, self.saturated = quantize_target(command, p)
             remaining = self.target - start
             reach = p.slew_speed * step_size
-            if abs(remaining) <= reach:
+            if abs(remaining) <= reach + ARRIVAL_TOLERANCE * p.resolution:
                 # Land exactly on the target so that arrival is an exact test.
                 self.position = self.target
             else:

@@ -16,13 +16,14 @@ class StepperTable(Fmi2Slave):
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
+    _defaults = stepper.StepperTableParameters()
     VARIABLES = (
-        parameter("slew_speed", 0.0635, "m/s", "Constant speed of the table while it moves [m/s]"),
-        parameter("resolution", 2.54e-6, "m", "Step size of the table (0.0001 in) [m]"),
-        parameter("travel_limit", 0.0508, "m", "Travel limit on each side of the assumed mass center [m]"),
-        parameter("lag_model", False, None, "Replace the stepper by the first-order lag of Eq. (2)", kind="Boolean"),
-        parameter("time_constant", 0.2, "s", "Time constant tau of the lag model [s]"),
-        parameter("initial_position", 0.0, "m", "Attach point at the start [m]"),
+        parameter("slew_speed", _defaults.slew_speed, "m/s", "Constant speed of the table while it moves [m/s]"),
+        parameter("resolution", _defaults.resolution, "m", "Step size of the table (0.0001 in) [m]"),
+        parameter("travel_limit", _defaults.travel_limit, "m", "Travel limit on each side of the assumed mass center [m]"),
+        parameter("lag_model", _defaults.lag_model, None, "Replace the stepper by the first-order lag of Eq. (2)", kind="Boolean"),
+        parameter("time_constant", _defaults.time_constant, "s", "Time constant tau of the lag model [s]"),
+        parameter("initial_position", _defaults.initial_position, "m", "Attach point at the start [m]"),
         real_input("command", 0.0, "m", "Commanded attach point r_d, held over the step [m]"),
         real_output("position", "m", "Attach point r with respect to the assumed mass center [m]"),
         real_output("velocity", "m/s", "Average table velocity over the last step [m/s]"),

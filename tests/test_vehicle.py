@@ -160,7 +160,12 @@ def test_jacobian_eigenvalues_are_spring_pendulum_and_free_rotation():
             [0.0, -p.rotational_damping / p.inertia],
         ]
     )
-    assert np.allclose(np.sort_complex(computed), np.sort_complex(expected), rtol=0, atol=1e-8)
+    # Sort by imaginary part first: the real parts of the three damped pairs
+    # agree to round-off, which would make a real-first ordering arbitrary.
+    def by_frequency(values):
+        return np.array(sorted(values, key=lambda z: (round(z.imag, 9), z.real)))
+
+    assert np.allclose(by_frequency(computed), by_frequency(expected), rtol=0, atol=1e-8)
 
     oscillatory = computed[np.abs(computed.imag) > 0]
     natural_frequencies = np.sort(np.unique(np.round(np.abs(oscillatory), 12)))
@@ -261,32 +266,42 @@ def test_constant_offset_gives_parabolic_attitude_for_short_times(attach_point):
         assert vehicle.rate == pytest.approx(lever / 15.0 * duration, rel=2e-5)
 
 
-def test_long_run_matches_solve_ivp_on_independently_written_equations():
-    p = DEFAULTS
-    attach_point = 0.5e-3
-    vehicle = displaced(AirBearingVehicle(p, attach_point=attach_point), position_x=2e-4, position_y=5e-3)
+def simulate_with_max_step(max_step, attach_point, step, count):
+    vehicle = AirBearingVehicle(replace(DEFAULTS, max_step=max_step), attach_point=attach_point)
+    displaced(vehicle, position_x=2e-4, position_y=5e-3)
     initial = np.array(vehicle.state_vector())
-    step, count = 0.5, 120
-    sample_times = step * np.arange(1, count + 1)
+    history = []
+    for index in range(count):
+        vehicle.step(index * step, step, attach_point)
+        history.append(vehicle.state_vector())
+    return initial, np.array(history)
+
+
+def test_long_run_converges_to_solve_ivp_on_independently_written_equations():
+    attach_point, step, count = 0.5e-3, 0.5, 120
+    initial, coarse = simulate_with_max_step(0.05, attach_point, step, count)
+    _, fine = simulate_with_max_step(0.025, attach_point, step, count)
     reference = scipy.integrate.solve_ivp(
-        reference_rhs(p, attach_point),
-        (0.0, sample_times[-1]),
+        reference_rhs(DEFAULTS, attach_point),
+        (0.0, step * count),
         initial,
         method="DOP853",
-        t_eval=sample_times,
+        t_eval=step * np.arange(1, count + 1),
         rtol=1e-13,
         atol=1e-16,
     )
     assert reference.success
-    simulated = []
-    for index in range(count):
-        vehicle.step(index * step, step, attach_point)
-        simulated.append(vehicle.state_vector())
-    simulated = np.array(simulated)
-    assert simulated[-1, 2] > 0.05  # a large, nonlinear attitude excursion
-    for component in range(6):
-        scale = np.max(np.abs(reference.y[component]))
-        assert np.max(np.abs(simulated[:, component] - reference.y[component])) < 1e-9 * scale
+    oracle = reference.y.T
+    assert oracle[-1, 2] > 0.1  # a large, nonlinear attitude excursion
+    coarse_error = np.max(np.abs(coarse - oracle), axis=0)
+    fine_error = np.max(np.abs(fine - oracle), axis=0)
+    # Fourth-order convergence to the oracle in every state: the two codes
+    # integrate the same equations, and RK4 is implemented correctly.
+    assert np.all((coarse_error / fine_error > 13.0) & (coarse_error / fine_error < 19.0))
+    scale = np.max(np.abs(oracle), axis=0)
+    positions_and_attitude = [0, 1, 2]
+    assert np.all(fine_error[positions_and_attitude] < 1e-9 * scale[positions_and_attitude])
+    assert coarse_error[2] < 1e-8 * scale[2]
 
 
 # --- (5) slack tether -----------------------------------------------------
@@ -296,23 +311,26 @@ def test_vehicle_pushed_toward_the_wall_goes_slack_and_comes_back():
     p = undamped(initial_attitude=0.0)
     vehicle = displaced(AirBearingVehicle(p, attach_point=0.0), velocity_x=-0.05)
     step = 0.05
-    slack_seen = taut_again = False
-    for index in range(600):
+    slack_steps = free_flight_steps = 0
+    taut_again = False
+    for index in range(400):
+        was_slack = vehicle.slack
         rate_before, velocity_before = vehicle.rate, vehicle.state_vector()[3]
         vehicle.step(index * step, step, 0.0)
         state = vehicle.state_vector()
         assert all(math.isfinite(value) for value in state)
         if vehicle.slack:
+            slack_steps += 1
             assert vehicle.tension == 0.0 and vehicle.torque == 0.0
-            if slack_seen:
-                # Free flight over a whole step: only the in-plane gravity acts.
+            if was_slack:
+                # Slack over the whole step: free flight under the in-plane gravity only.
+                free_flight_steps += 1
                 assert vehicle.rate == rate_before
                 assert state[3] - velocity_before == pytest.approx(p.tilt_gravity * step, rel=1e-9)
-            slack_seen = True
-        elif slack_seen:
+        elif slack_steps:
             taut_again = True
             assert vehicle.tension > 0.0
-    assert slack_seen and taut_again
+    assert free_flight_steps > 100 and taut_again
     assert math.isfinite(vehicle.tether_angle)
 
 

@@ -1,0 +1,76 @@
+"""The built FMUs and SSP: valid, with units, reproducible."""
+import zipfile
+from xml.etree import ElementTree as ET
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from cosim import build
+from cosim.slave import UNITS
+
+IDENTIFIERS = ("StepperTable", "AirBearingVehicle", "Autocollimator", "PointingController")
+
+
+def test_four_fmus_with_fixed_identifiers(fmu_paths):
+    assert sorted(fmu_paths) == sorted(IDENTIFIERS)
+
+
+@pytest.mark.parametrize("identifier", IDENTIFIERS)
+def test_fmpy_validation_reports_nothing(fmu_paths, identifier):
+    assert validate_fmu(str(fmu_paths[identifier])) == []
+
+
+@pytest.mark.parametrize("identifier", IDENTIFIERS)
+def test_every_real_has_a_defined_unit_or_is_dimensionless(fmu_paths, identifier):
+    description = read_model_description(str(fmu_paths[identifier]))
+    defined = {unit.name for unit in description.unitDefinitions}
+    for variable in description.modelVariables:
+        if variable.unit is not None:
+            assert variable.unit in defined
+            assert variable.unit in UNITS
+        if variable.type == "Real" and variable.causality in ("input", "output"):
+            assert variable.description
+    angles = [v for v in description.modelVariables if v.unit == "rad"]
+    assert all(v.displayUnit == "arcsec" for v in angles)
+
+
+def test_connection_variables_of_the_issue(fmu_paths):
+    expected = {
+        "StepperTable": ({"command"}, {"position", "saturated"}),
+        "AirBearingVehicle": ({"attach_point"}, {"attitude", "rate", "tension"}),
+        "Autocollimator": ({"attitude"}, {"measurement", "in_range"}),
+        "PointingController": ({"measurement"}, {"command", "attitude_prior", "attitude_estimate", "rate_estimate",
+                                                 "cm_estimate", "innovation", "integral"}),
+    }
+    for identifier, (inputs, outputs) in expected.items():
+        variables = read_model_description(str(fmu_paths[identifier])).modelVariables
+        assert {v.name for v in variables if v.causality == "input"} == inputs
+        assert outputs <= {v.name for v in variables if v.causality == "output"}
+    controller = read_model_description(str(fmu_paths["PointingController"])).modelVariables
+    calculated = {v.name for v in controller if v.causality == "calculatedParameter"}
+    assert calculated == {"K1", "K2", "K3", "K4", "L1", "L2", "L3"}
+
+
+def test_builds_are_byte_identical(tmp_path, built):
+    fmus, ssp = built
+    again = build.build_fmu(build.FMU_SOURCES[1], tmp_path)
+    first = [p for p in fmus if p.name == again.name][0]
+    assert again.read_bytes() == first.read_bytes()
+
+
+def test_guid_follows_the_content(fmu_paths):
+    guids = {read_model_description(str(p)).guid for p in fmu_paths.values()}
+    assert len(guids) == 4
+
+
+def test_ssp_holds_the_ssd_parameter_sets_and_fmus(ssp_path):
+    with zipfile.ZipFile(ssp_path) as archive:
+        names = set(archive.namelist())
+        root = ET.fromstring(archive.read("SystemStructure.ssd"))
+    assert "SystemStructure.ssd" in names
+    assert {f"resources/{i}.fmu" for i in IDENTIFIERS} <= names
+    assert "resources/fine_pointing.ssv" in names
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+    components = [c.get("name") for c in root.findall("ssd:System/ssd:Elements/ssd:Component", ns)]
+    assert sorted(components) == ["controller", "sensor", "table", "vehicle"]

@@ -1,0 +1,184 @@
+"""Runtime controller of controller_fmu.controller: closed loop, estimator, state."""
+import json
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from controller_fmu.controller import PointingController
+from controller_fmu.design import ControllerDesign, design
+from controller_fmu.errors import InputError
+
+ARCSEC = math.pi / 648000.0
+INITIAL_ATTITUDE = 80.0 * ARCSEC
+CM_OFFSET = 0.6e-3  # actual mass center relative to the assumed one, m
+
+
+def plant_step(params):
+    """Exact ZOH discretization of q̈ = a (r + c), τ ṙ = u - r; state [q, q̇, r], inputs [u, c].
+
+    For τ = 0 the attach point is the command, r = u, and the state is [q, q̇].
+    """
+    a, tau, period = params.tension_over_inertia, params.time_constant, params.sample_period
+    if tau > 0:
+        F = np.array([[0, 1, 0], [0, 0, a], [0, 0, -1 / tau]])
+        G = np.array([[0, 0], [0, a], [1 / tau, 0]])
+    else:
+        F = np.array([[0, 1], [0, 0]])
+        G = np.array([[0, 0], [a, a]])
+    n = len(F)
+    hold = scipy.linalg.expm(np.block([[F, G], [np.zeros((2, n + 2))]]) * period)
+    return hold[:n, :n], hold[:n, n:]
+
+
+def run_closed_loop(params, samples, cm_offset=CM_OFFSET):
+    """Controller against the plant, no noise; returns the controller and the plant attitude history."""
+    transition, inputs = plant_step(params)
+    controller = PointingController(params)
+    state = np.zeros(len(transition))
+    state[0] = INITIAL_ATTITUDE
+    attitudes = []
+    for _ in range(samples):
+        attitudes.append(state[0])
+        command = controller.sample(float(state[0]))
+        state = transition @ state + inputs @ np.array([command, cm_offset])
+    return controller, np.array(attitudes), state
+
+
+def test_closed_loop_converges_and_estimates_the_mass_center():
+    controller, attitudes, state = run_closed_loop(ControllerDesign(), 400)
+    assert abs(state[0]) < 1e-6 * ARCSEC
+    assert controller.command == pytest.approx(-CM_OFFSET, abs=1e-12)
+    assert controller.attach_point_state == pytest.approx(-CM_OFFSET, abs=1e-12)
+    assert controller.cm_estimate == pytest.approx(CM_OFFSET, abs=1e-12)
+    assert abs(controller.innovation) < 1e-6 * ARCSEC
+    assert abs(controller.attitude_estimate) < 1e-6 * ARCSEC and abs(controller.rate_estimate) < 1e-9
+    # A damped response: small overshoot, settled within 100 s.
+    assert np.min(attitudes) > -0.15 * INITIAL_ATTITUDE
+    assert np.max(np.abs(attitudes[200:])) < 1e-3 * ARCSEC
+
+
+def test_oblivious_filter_does_not_estimate_the_mass_center():
+    controller, _, state = run_closed_loop(ControllerDesign(estimate_cm=False), 400)
+    assert controller.cm_estimate == 0.0
+    # The integral still zeroes the attitude and the command still cancels the
+    # offset, but the prediction is biased: the innovation does not vanish.
+    assert abs(state[0]) < 1e-6 * ARCSEC
+    assert controller.command == pytest.approx(-CM_OFFSET, abs=1e-12)
+    assert abs(controller.innovation) > 1.0 * ARCSEC
+
+
+def test_cm_estimate_stays_zero_at_every_sample_of_the_oblivious_filter():
+    params = ControllerDesign(estimate_cm=False)
+    transition, inputs = plant_step(params)
+    controller = PointingController(params)
+    state = np.array([INITIAL_ATTITUDE, 0.0, 0.0])
+    for _ in range(50):
+        state = transition @ state + inputs @ np.array([controller.sample(float(state[0])), CM_OFFSET])
+        assert controller.cm_estimate == 0.0
+
+
+def test_zero_time_constant_closed_loop_converges():
+    controller, _, state = run_closed_loop(ControllerDesign(time_constant=0.0), 400)
+    assert abs(state[0]) < 1e-6 * ARCSEC
+    assert controller.command == pytest.approx(-CM_OFFSET, abs=1e-12)
+    assert controller.cm_estimate == pytest.approx(CM_OFFSET, abs=1e-12)
+
+
+def test_first_samples_follow_the_equations():
+    params = ControllerDesign()
+    gains = design(params)
+    controller = PointingController(params)
+    K, L = gains.K, gains.L
+    y0, y1 = 80.0 * ARCSEC, 78.0 * ARCSEC
+
+    u0 = controller.sample(y0)
+    assert controller.attitude_prior == y0 and controller.innovation == 0.0
+    assert controller.integral == params.sample_period * y0
+    assert controller.attach_point_state == 0.0
+    assert u0 == pytest.approx(-(K[0] * y0 + K[2] * params.sample_period * y0), rel=1e-15)
+    assert controller.sample_count == 1
+
+    u1 = controller.sample(y1)
+    prior = np.array(gains.prediction_transition) @ [y0, 0.0, 0.0] + np.array(gains.prediction_command) * u0
+    assert controller.attitude_prior == pytest.approx(prior[0], rel=1e-15)
+    assert controller.innovation == pytest.approx(y1 - prior[0], rel=1e-12)
+    estimate = prior + np.array(L) * (y1 - prior[0])
+    assert [controller.attitude_estimate, controller.rate_estimate, -controller.cm_estimate] == \
+        pytest.approx(estimate.tolist(), rel=1e-12)
+    assert controller.attach_point_state == u0
+    integral = params.sample_period * (y0 + y1)
+    assert u1 == pytest.approx(-(K[0] * estimate[0] + K[1] * estimate[1] + K[2] * integral + K[3] * u0), rel=1e-12)
+
+
+def test_attributes_before_the_first_sample():
+    controller = PointingController(ControllerDesign())
+    assert controller.sample_count == 0
+    for name in ("command", "attitude_prior", "attitude_estimate", "rate_estimate", "cm_estimate",
+                 "innovation", "integral", "attach_point_state"):
+        value = getattr(controller, name)
+        assert value == 0.0 and math.copysign(1.0, value) == 1.0, name
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf"), "0.1", None, True])
+def test_bad_measurement_raises_and_changes_nothing(bad):
+    controller = PointingController(ControllerDesign())
+    controller.sample(1e-4)
+    before = controller.get_state()
+    with pytest.raises(InputError, match="measurement"):
+        controller.sample(bad)
+    assert controller.get_state() == before
+
+
+def test_numpy_scalar_measurement_is_accepted():
+    controller = PointingController(ControllerDesign())
+    assert controller.sample(np.float64(1e-4)) == PointingController(ControllerDesign()).sample(1e-4)
+
+
+def test_state_round_trips_through_json_bit_for_bit():
+    params = ControllerDesign()
+    rng = np.random.default_rng(8)
+    measurements = (rng.standard_normal(120) * 3 * ARCSEC).tolist()
+    original = PointingController(params)
+    for y in measurements[:60]:
+        original.sample(y)
+    snapshot = json.dumps(original.get_state())
+    restored = PointingController(params)
+    restored.set_state(json.loads(snapshot))
+    assert restored.get_state() == original.get_state()
+    for y in measurements[60:]:
+        a, b = original.sample(y), restored.sample(y)
+        assert a.hex() == b.hex()
+    for name in ("attitude_prior", "attitude_estimate", "rate_estimate", "cm_estimate", "innovation",
+                 "integral", "attach_point_state"):
+        assert getattr(original, name).hex() == getattr(restored, name).hex(), name
+    assert original.sample_count == restored.sample_count == 120
+
+
+def test_state_of_a_fresh_controller_round_trips():
+    fresh = PointingController(ControllerDesign())
+    restored = PointingController(ControllerDesign())
+    restored.sample(1e-3)
+    restored.set_state(json.loads(json.dumps(fresh.get_state())))
+    assert restored.sample(2e-4) == fresh.sample(2e-4)
+
+
+@pytest.mark.parametrize("corrupt, match", [
+    (lambda s: s.pop("integral"), "state: keys"),
+    (lambda s: s.update(extra=1.0), "state: keys"),
+    (lambda s: s.update(command=float("nan")), r"state\['command'\]"),
+    (lambda s: s.update(estimate=[0.0, 0.0]), r"state\['estimate'\]"),
+    (lambda s: s.update(estimate=[0.0, "x", 0.0]), r"state\['estimate'\]\[1\]"),
+    (lambda s: s.update(sample_count=-1), r"state\['sample_count'\]"),
+    (lambda s: s.update(sample_count=2.0), r"state\['sample_count'\]"),
+])
+def test_set_state_rejects_a_corrupt_state_and_changes_nothing(corrupt, match):
+    controller = PointingController(ControllerDesign())
+    controller.sample(1e-4)
+    before = controller.get_state()
+    state = json.loads(json.dumps(before))
+    corrupt(state)
+    with pytest.raises(InputError, match=match):
+        controller.set_state(state)
+    assert controller.get_state() == before

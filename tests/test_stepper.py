@@ -1,0 +1,199 @@
+"""Tests of the stepper-motor positioning table (plant_fmu.stepper)."""
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from plant_fmu.errors import InputError, ParameterError
+from plant_fmu.stepper import (
+    INCH,
+    StepperTable,
+    StepperTableParameters,
+    move_duration,
+    quantize_target,
+)
+
+DEFAULTS = StepperTableParameters()
+
+
+def test_defaults_are_the_testbed_values():
+    assert DEFAULTS.slew_speed == pytest.approx(2.5 * 0.0254, rel=1e-15)
+    assert DEFAULTS.resolution == pytest.approx(1e-4 * 0.0254, rel=1e-15)
+    assert DEFAULTS.travel_limit == pytest.approx(2.0 * 0.0254, rel=1e-15)
+    assert DEFAULTS.time_constant == 0.2
+    assert DEFAULTS.lag_model is False
+    assert DEFAULTS.limit_steps == 20000
+
+
+@pytest.mark.parametrize(
+    ("inches", "expected_duration"),
+    [(1.0, 0.4), (0.5, 0.2), (0.1, 0.04), (0.02, 0.008), (-1.0, 0.4)],
+)
+def test_move_durations_of_the_papers_figure_12_moves(inches, expected_duration):
+    distance = inches * INCH
+    assert move_duration(distance) == pytest.approx(expected_duration, rel=1e-12)
+    table = StepperTable()
+    small_step = 1e-4
+    arrival = None
+    for index in range(10000):
+        table.step(index * small_step, small_step, distance)
+        if not table.moving:
+            arrival = table.time
+            break
+    assert arrival is not None
+    # Arrival is detected at the end of the first step in which it happens.
+    assert expected_duration <= arrival + 1e-12
+    assert arrival - small_step < expected_duration
+    assert table.position == quantize_target(distance, DEFAULTS)[0]
+
+
+def test_the_one_inch_move_finishes_within_one_half_second_sample():
+    table = StepperTable()
+    table.step(0.0, 0.5, 1.0 * INCH)
+    assert not table.moving
+    assert table.position == pytest.approx(INCH, rel=1e-12)
+    assert table.velocity == pytest.approx(INCH / 0.5, rel=1e-12)
+
+
+def test_motion_is_at_constant_slew_speed_until_arrival():
+    table = StepperTable()
+    positions = []
+    for index in range(100):
+        table.step(index * 0.01, 0.01, 1.5 * INCH)
+        positions.append(table.position)
+    speeds = np.diff([0.0] + positions) / 0.01
+    moving = speeds != 0.0
+    assert np.allclose(speeds[moving][:-1], DEFAULTS.slew_speed, rtol=1e-9)
+    assert positions[-1] == table.target
+
+
+@pytest.mark.parametrize("command", [0.3e-6, 1.27e-6, 1.28e-6, 12.7003e-3, -3.1e-6, 0.0254])
+def test_arrival_is_exactly_on_the_quantized_target(command):
+    table = StepperTable()
+    for index in range(20):
+        table.step(index * 0.05, 0.05, command)
+    expected = round(command / DEFAULTS.resolution) * DEFAULTS.resolution
+    assert table.position == expected == table.target
+    assert not table.moving and table.velocity == 0.0
+
+
+@pytest.mark.parametrize("command", [0.06, -0.06, 1e3, -1e3])
+def test_commands_beyond_the_travel_limit_saturate(command):
+    table = StepperTable()
+    for index in range(4):
+        table.step(index * 0.5, 0.5, command)
+        assert table.saturated
+    assert table.position == math.copysign(DEFAULTS.limit_steps * DEFAULTS.resolution, command)
+    assert abs(table.position) == pytest.approx(DEFAULTS.travel_limit, rel=1e-12)
+    table.step(2.0, 0.5, 0.0)
+    assert not table.saturated
+
+
+def test_command_at_the_limit_is_not_saturated():
+    table = StepperTable()
+    table.step(0.0, 0.5, DEFAULTS.travel_limit)
+    assert not table.saturated
+
+
+def test_quantized_target_stays_within_a_limit_that_is_not_on_the_grid():
+    parameters = StepperTableParameters(resolution=1e-3, travel_limit=2.5e-3)
+    target, saturated = quantize_target(2.5e-3, parameters)
+    assert target == pytest.approx(2e-3, rel=1e-15) and not saturated
+    target, saturated = quantize_target(-1.0, parameters)
+    assert target == pytest.approx(-2e-3, rel=1e-15) and saturated
+
+
+def test_lag_model_follows_the_analytic_exponential():
+    parameters = replace(DEFAULTS, lag_model=True, initial_position=1e-3)
+    table = StepperTable(parameters)
+    command, step = 0.02, 0.03
+    times, positions = [], []
+    for index in range(60):
+        table.step(index * step, step, command)
+        times.append(table.time)
+        positions.append(table.position)
+    analytic = command + (1e-3 - command) * np.exp(-np.array(times) / 0.2)
+    assert np.allclose(positions, analytic, rtol=1e-13, atol=0)
+    assert table.target == command  # clipped, not quantized
+
+
+def test_lag_model_clips_the_command_but_does_not_quantize_it():
+    table = StepperTable(replace(DEFAULTS, lag_model=True))
+    table.step(0.0, 100.0, 1.23456789e-3)
+    assert table.target == 1.23456789e-3 and not table.saturated
+    table.step(100.0, 0.5, 1.0)
+    assert table.target == DEFAULTS.travel_limit and table.saturated
+
+
+@pytest.mark.parametrize("command_inches", [1.0, 1.5, -0.3])
+def test_stepper_motion_does_not_depend_on_the_step_size(command_inches):
+    command = command_inches * INCH
+    one_step = StepperTable()
+    one_step.step(0.0, 0.5, command)
+    many_steps = StepperTable()
+    for index in range(50):
+        many_steps.step(index * 0.01, 0.01, command)
+    assert many_steps.position == pytest.approx(one_step.position, rel=0, abs=1e-15)
+    assert many_steps.moving == one_step.moving
+
+
+def test_state_round_trip_is_bit_for_bit():
+    def drive(table, start, count):
+        history = []
+        for index in range(count):
+            command = 0.03 * math.sin(0.7 * (start + index))
+            table.step(0.5 * (start + index), 0.5, command)
+            history.append(table.get_state())
+        return history
+
+    for lag_model in (False, True):
+        parameters = replace(DEFAULTS, lag_model=lag_model)
+        table = StepperTable(parameters)
+        drive(table, 0, 7)
+        saved = json.dumps(table.get_state())
+        first = drive(table, 7, 10)
+        restored = StepperTable(parameters)
+        restored.set_state(json.loads(saved))
+        assert json.dumps(drive(restored, 7, 10)) == json.dumps(first)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("slew_speed", 0.0),
+        ("slew_speed", math.inf),
+        ("resolution", -1e-6),
+        ("resolution", 1.0),
+        ("travel_limit", 0.0),
+        ("time_constant", 0.0),
+        ("time_constant", math.nan),
+        ("lag_model", 1),
+        ("initial_position", 0.06),
+        ("initial_position", math.nan),
+    ],
+)
+def test_invalid_parameters_are_refused(field, value):
+    with pytest.raises(ParameterError, match=field):
+        StepperTable(replace(DEFAULTS, **{field: value}))
+
+
+@pytest.mark.parametrize(
+    ("arguments", "name"),
+    [((0.0, 0.5, math.nan), "command"), ((0.0, 0.0, 0.0), "step_size"), ((math.inf, 0.5, 0.0), "time")],
+)
+def test_invalid_inputs_are_refused(arguments, name):
+    with pytest.raises(InputError, match=name):
+        StepperTable().step(*arguments)
+
+
+def test_invalid_states_are_refused():
+    table = StepperTable()
+    with pytest.raises(ParameterError):
+        table.set_state({"model": "Autocollimator"})
+    state = table.get_state()
+    state["position"] = 1.0
+    with pytest.raises(ParameterError, match="position"):
+        table.set_state(state)
