@@ -20,7 +20,6 @@ def fine_pointing_figure(data, path, sample_period: float = 0.5, title: str = "F
     a.set(xlabel="time [s]", ylabel="q_bar(n) [arcsec]", title="a) attitude estimate before the measurement")
     b.plot(data["time"], data["table.position"] * 1000.0, lw=0.8)
     b.set(xlabel="time [s]", ylabel="attach point [mm]", title="b) attach point")
-    b.set_ylim(-2.0, 1.0)
     c.plot(samples.time, samples.innovation / ARCSEC, lw=0.8)
     c.set(xlabel="time [s]", ylabel="m(n) [arcsec]", title="c) error of the time-update estimate")
     frequency, density = attitude_psd(samples)

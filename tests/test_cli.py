@@ -1,0 +1,31 @@
+"""The cosim command line: results on success, one line and exit status 2 on a mistake."""
+import pytest
+
+from cosim import cli
+from cosim.recorder import read_csv
+
+
+@pytest.mark.slow
+def test_run_writes_csv_and_figure_and_prints_paper_beside_simulation(ssp_path, tmp_path, capsys):
+    assert cli.main(["run", str(ssp_path), "--stop-time", "250", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "q_bar rms 20-500 s" in printed and "paper" in printed and "simulation" in printed
+    data = read_csv(tmp_path / "fine_pointing.csv")
+    assert data.dtype.names[0] == "time"
+    assert "controller.attitude_prior" in data.dtype.names and "vehicle.attitude" in data.dtype.names
+    assert data["time"][-1] == 250.0 and len(data) == 5001
+    assert (tmp_path / "fine_pointing.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--set", "vehicle.mass=-1"], "vehicle: exitInitializationMode failed at t = 0.0 s: mass must be positive"),
+    (["--set", "mass=1"], "expected component.variable=value"),
+    (["--params", "nothing"], "no parameter set 'nothing'"),
+    (["--step", "0"], "communication step must be positive"),
+])
+def test_mistakes_end_in_one_line_and_status_2(ssp_path, tmp_path, capsys, arguments, message):
+    status = cli.main(["run", str(ssp_path), "--stop-time", "1", "--out", str(tmp_path)] + arguments)
+    error = capsys.readouterr().err
+    assert status == 2
+    assert error.startswith("cosim: error: ") and error.count("\n") == 1
+    assert message in error
