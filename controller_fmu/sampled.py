@@ -48,6 +48,10 @@ class SampledController:
 
     def step(self, time: float, step_size: float, measurement: float) -> None:
         """Advance from ``time`` to ``time + step_size``, sampling at ``n*T``."""
+        # checked at every step, not only at samples: a NaN between samples is a fault upstream
+        # that must be reported where it appears
+        if not math.isfinite(measurement):
+            raise InputError(f"measurement must be finite, got {measurement!r} rad at t = {time!r} s")
         period = self.parameters.sample_period
         tolerance = _CLOCK_TOLERANCE * period
         index = round(time / period)
@@ -58,8 +62,6 @@ class SampledController:
                 f"the communication step {step_size!r} s from t = {time!r} s passes over the sample instant "
                 f"{next_sample * period!r} s: sample_period {period!r} s must be a whole multiple of the step")
         if on_sample and index != self.last_sample:
-            if not math.isfinite(measurement):
-                raise InputError(f"measurement must be finite, got {measurement!r} rad at t = {time!r} s")
             self.controller.sample(measurement)
             self.last_sample = index
             for name in OUTPUTS:

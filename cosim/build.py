@@ -10,13 +10,17 @@ pythonfmu's slave runtime and binaries but writes the archive itself:
   ``Outputs`` and ``InitialUnknowns``;
 * the GUID is a UUID derived from the archive's other contents, and every zip
   entry has a fixed timestamp and mode, so the same sources give the same
-  bytes.
+  bytes;
+* the linux64 binary is an entry library compiled from ``fmu_loader.c``
+  (:mod:`cosim.native`) in front of pythonfmu's own, so that hosts without a
+  Python of their own (C, C++) can load the FMUs.
 """
 from __future__ import annotations
 
 import hashlib
 import importlib
 import io
+import re
 import uuid
 import zipfile
 from dataclasses import dataclass
@@ -26,6 +30,7 @@ from xml.etree import ElementTree as ET
 
 import pythonfmu
 
+from . import native
 from .slave import UNITS, Variable
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -95,7 +100,13 @@ def _payload(source: FmuSource, model_identifier: str) -> dict:
     for path in sorted(binaries.rglob("*")):
         if path.suffix in (".so", ".dll", ".dylib"):
             platform = path.parent.name
-            files[f"binaries/{platform}/{model_identifier}{path.suffix}"] = path.read_bytes()
+            if platform == "linux64":
+                # pythonfmu's library leaves libpython unresolved: ship it under its own name,
+                # behind an entry library that makes Python global first (cosim.native)
+                files[f"binaries/{platform}/{native.REAL_LIBRARY}"] = path.read_bytes()
+                files[f"binaries/{platform}/{model_identifier}{path.suffix}"] = native.entry_library()
+            else:
+                files[f"binaries/{platform}/{model_identifier}{path.suffix}"] = path.read_bytes()
     readme = ROOT / Path(*source.script.split(".")[:-1]) / "README.md"
     if readme.exists():
         files["documentation/README.md"] = readme.read_bytes()
@@ -108,6 +119,18 @@ def _guid(files: dict, model_description_without_guid: bytes) -> str:
         digest.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
     digest.update(model_description_without_guid)
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+
+
+def content_guid(members: dict) -> str:
+    """The GUID :func:`build_fmu` gives an FMU with these archive members (name -> bytes).
+
+    The master uses it to check that an FMU's binary and resources are the
+    ones its modelDescription was built with.
+    """
+    files = dict(members)
+    description = files.pop("modelDescription.xml")
+    without_guid = re.sub(rb'\bguid="[^"]*"', b'guid=""', description, count=1)
+    return _guid(files, without_guid)
 
 
 def _format_start(variable: Variable) -> str:
@@ -229,8 +252,9 @@ def build_fmu(source: FmuSource, destination: Path = FMU_DIR) -> Path:
 def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: Path | None = None) -> Path:
     """Zip SystemStructure.ssd, the .ssv parameter sets and the FMUs into an .ssp."""
     files = {"SystemStructure.ssd": (ssp_dir / "SystemStructure.ssd").read_bytes()}
-    for path in sorted(ssp_dir.glob("*.ssv")):
-        files[f"resources/{path.name}"] = path.read_bytes()
+    # parameter sets, and in subfolders the component-level bindings of the SSD
+    for path in sorted(ssp_dir.glob("*.ssv")) + sorted(ssp_dir.glob("*/*.ssv")):
+        files[f"resources/{path.relative_to(ssp_dir).as_posix()}"] = path.read_bytes()
     for path in fmu_paths:
         files[f"resources/{Path(path).name}"] = Path(path).read_bytes()
     destination = Path(destination) if destination else ssp_dir / SSP_NAME

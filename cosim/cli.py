@@ -25,28 +25,45 @@ def _component_steps(texts):
     return steps
 
 
+def _resumed_configuration(arguments) -> None:
+    """Take the options the user did not give from the checkpoint being resumed."""
+    from . import checkpoint
+
+    saved = checkpoint.load(arguments.resume).configuration
+    arguments.params = arguments.params or saved.get("parameter_set")
+    arguments.set = arguments.set or list(saved.get("overrides", []))
+    arguments.stop_time = arguments.stop_time if arguments.stop_time is not None else saved.get("stop_time")
+    arguments.step = arguments.step if arguments.step is not None else saved.get("step_size")
+    arguments.algorithm = arguments.algorithm or saved.get("algorithm")
+    if not arguments.component_step:
+        arguments.component_step = [f"{name}={step!r}" for name, step in saved.get("component_steps", {}).items()]
+
+
 def run(arguments) -> None:
     from . import build, pointing, simulation
     from .plots import fine_pointing_figure
-    from .recorder import write_csv
 
     if arguments.ssp is None:
         _, ssp_path = build.build_all()
     else:
         ssp_path = Path(arguments.ssp)
-    result = simulation.simulate(ssp_path, parameter_set=arguments.params, overrides=arguments.set,
-                                 stop_time=arguments.stop_time, step_size=arguments.step,
-                                 algorithm=arguments.algorithm,
-                                 component_steps=_component_steps(arguments.component_step))
+    if arguments.resume:
+        _resumed_configuration(arguments)
     name = arguments.params or "fine_pointing"
     out = Path(arguments.out)
-    csv_path = write_csv(result.data, out / f"{name}.csv")
+    result = simulation.simulate(ssp_path, parameter_set=arguments.params, overrides=arguments.set,
+                                 stop_time=arguments.stop_time, step_size=arguments.step,
+                                 algorithm=arguments.algorithm or "gauss-seidel",
+                                 component_steps=_component_steps(arguments.component_step),
+                                 output=out / f"{name}.csv", checkpoint=arguments.checkpoint,
+                                 checkpoint_every=arguments.checkpoint_every, resume=arguments.resume)
+    csv_path = result.output
     sample_period = float(result.parameters.get("controller.sample_period", 0.5))
     simulated = result.data["time"][-1]
     print(f"{name}: {simulated:g} s simulated in {result.wall_time:.2f} s wall "
           f"(step {result.step_size:g} s, {result.algorithm}); results in {csv_path}")
     for record in result.log:
-        if record.status in ("WARNING", "ERROR", "FATAL"):
+        if record.status in ("WARNING", "ERROR", "FATAL", "EVENT"):
             print(f"  [{record.status}] {record.component}: {record.message}")
     if simulated >= 200.0:
         metrics = pointing.fine_pointing_metrics(result.data, sample_period)
@@ -62,6 +79,49 @@ def build_command(arguments) -> None:
     build.main()
 
 
+def campaign_command(arguments) -> None:
+    from dataclasses import replace
+
+    from . import build, campaign
+
+    plan = campaign.load_campaign(arguments.file)
+    if arguments.out is not None:
+        plan = replace(plan, output=Path(arguments.out))
+    ssp_path = plan.ssp_path if plan.ssp_path is not None else build.build_all()[1]
+    if arguments.scheduler is None:
+        backend = campaign.LocalBackend(arguments.workers)
+    else:
+        backend = campaign.DaskBackend(arguments.scheduler, arguments.workers)
+    if arguments.benchmark:
+        print(f"{plan.name}: {len(plan.points) * plan.runs} runs on each backend, from scratch")
+        for row in campaign.benchmark(plan, ssp_path):
+            print(f"  {row['backend']}: {row['runs']} runs in {row['seconds']:.1f} s, "
+                  f"{row['runs_per_second']:.2f} runs/s, same table: {'yes' if row['same_table'] else 'NO'}")
+        return
+    print(f"{plan.name}: on {backend.describe()}, results in {plan.output}")
+    result = campaign.run_campaign(plan, ssp_path, backend, progress=not arguments.no_progress,
+                                   retry_failed=arguments.retry_failed)
+    failed = sum(1 for row in result.table if row["status"] != "ok")
+    rate = f", {result.executed / result.elapsed:.2f} runs/s" if result.executed else ""
+    print(f"{len(result.table)} runs: {result.executed} run now in {result.elapsed:.1f} s{rate}, "
+          f"{len(result.table) - result.executed} from the journal, {failed} failed\n")
+    print(campaign.summary_text(result.campaign, result.summary))
+    print()
+    for name, path in result.files.items():
+        print(f"{name}: {path}")
+
+
+def reproduce_command(arguments) -> None:
+    from . import report, reproduce
+
+    seeds = reproduce.DEFAULT_SEEDS if arguments.seeds is None else arguments.seeds
+    campaign = reproduce.reproduce(arguments.ssp, seeds=seeds, jobs=arguments.jobs,
+                                   progress=not arguments.no_progress)
+    paths = report.write_report(campaign, arguments.out)
+    print(f"{len(campaign.seeds)} seeds, {campaign.jobs} processes, {campaign.wall_time:.0f} s: "
+          f"{paths['report']} and {paths['json']}")
+
+
 def parser() -> argparse.ArgumentParser:
     main_parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
     commands = main_parser.add_subparsers(dest="command", required=True)
@@ -72,13 +132,44 @@ def parser() -> argparse.ArgumentParser:
                             help="override one parameter (SI units); may be repeated")
     run_parser.add_argument("--stop-time", type=float, help="simulated duration [s] (default: the SSD's)")
     run_parser.add_argument("--step", type=float, help="communication step [s] (default: the SSD's)")
-    run_parser.add_argument("--algorithm", default="gauss-seidel", choices=("gauss-seidel", "jacobi"))
+    run_parser.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
+                            help="co-simulation algorithm (default: gauss-seidel)")
     run_parser.add_argument("--component-step", action="append", metavar="COMPONENT=SECONDS",
                             help="a component's own step, a whole multiple of --step")
     run_parser.add_argument("--out", default="results", help="output folder (default: results)")
+    run_parser.add_argument("--checkpoint", metavar="FILE",
+                            help="write a checkpoint to FILE during the run (replaced atomically) and at its end")
+    run_parser.add_argument("--checkpoint-every", type=float, metavar="SECONDS",
+                            help="simulated seconds between checkpoints (default: a tenth of the run)")
+    run_parser.add_argument("--resume", metavar="FILE",
+                            help="resume from a checkpoint; options not given are taken from it")
     run_parser.set_defaults(action=run)
     build_parser = commands.add_parser("build", help="build fmus/*.fmu and ssp/tethered_pointing.ssp")
     build_parser.set_defaults(action=build_command)
+    campaign_parser = commands.add_parser("campaign", help="run a campaign file: Monte Carlo runs and parameter sweeps")
+    campaign_parser.add_argument("file", help="the campaign (.toml)")
+    campaign_parser.add_argument("--scheduler", metavar="tcp://HOST:PORT|local",
+                                 help="run on a Dask distributed cluster ('local': start a LocalCluster); "
+                                      "default: local worker processes")
+    campaign_parser.add_argument("--workers", type=int,
+                                 help="worker processes (local pool or LocalCluster; default: one per core)")
+    campaign_parser.add_argument("--out", help="output folder (default: the campaign file's 'output')")
+    campaign_parser.add_argument("--retry-failed", action="store_true",
+                                 help="run again the runs the journal holds as failed")
+    campaign_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    campaign_parser.add_argument("--benchmark", action="store_true",
+                                 help="run the whole campaign on 1 and 2 local workers and a 2-worker Dask "
+                                      "LocalCluster, in temporary folders, and print runs per second")
+    campaign_parser.set_defaults(action=campaign_command)
+    reproduce_parser = commands.add_parser("reproduce", help="run every experiment of the paper and write the report")
+    reproduce_parser.add_argument("ssp", nargs="?", help="the built .ssp (default: build ssp/tethered_pointing.ssp)")
+    reproduce_parser.add_argument("--out", default="reports",
+                                  help="folder of REPORT.md, paper_comparison.json and the figures (default: reports)")
+    reproduce_parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
+    reproduce_parser.add_argument("--seeds", type=int,
+                                  help="sensor-noise seeds per noisy experiment (default: 5, cosim.reproduce.DEFAULT_SEEDS)")
+    reproduce_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    reproduce_parser.set_defaults(action=reproduce_command)
     return main_parser
 
 

@@ -123,6 +123,23 @@ def fine_pointing_metrics(data: np.ndarray, sample_period: float = 0.5) -> Dict[
     return metrics
 
 
+def window_metrics(data: np.ndarray, start: float, stop: float, sample_period: float = 0.5) -> Dict[str, float]:
+    """q_bar, m and the prediction error q - q_bar over one window [arcsec], as Fig. 10 reports them.
+
+    ``m = y - q_bar`` holds the whole sensor noise; the prediction error
+    ``q(n) - q_bar(n)`` is the estimator's own part of it (the true attitude is
+    known in a simulation), so ``m rms^2 ~ noise rms^2 + prediction error rms^2``.
+    """
+    samples = controller_samples(data, sample_period)
+    inside = _window(samples, start, stop)
+    label = f"{start:g}_{stop:g}"
+    return {f"qbar_rms_{label}": rms(samples.attitude_prior[inside]) / ARCSEC,
+            f"qbar_mean_{label}": float(np.mean(samples.attitude_prior[inside])) / ARCSEC,
+            f"prediction_error_rms_{label}": rms(samples.attitude[inside] - samples.attitude_prior[inside]) / ARCSEC,
+            f"noise_rms_{label}": rms(samples.innovation[inside] - samples.attitude[inside]
+                                     + samples.attitude_prior[inside]) / ARCSEC}
+
+
 UNITS = {"qbar_rms_20_500": "arcsec", "qbar_mean_20_500": "arcsec", "m_rms_200_500": "arcsec",
          "m_mean_200_500": "arcsec", "peak_time": "s", "overshoot": "", "settling_time": "s", "bandwidth": "Hz",
          "attach_point_steady": "mm", "psd_spike": "Hz", "true_attitude_rms_20_500": "arcsec",

@@ -2,16 +2,21 @@
 
 It only reads: it copies the slaves' output arrays into preallocated NumPy
 blocks and returns a structured array whose first column is ``time`` and
-whose other columns are named ``component.variable``.
+whose other columns are named ``component.variable``.  It can also stream
+each row to a CSV as it is recorded (``NAME.partial`` while the run goes on,
+renamed to ``NAME`` when it ends), so that a killed run leaves every completed
+step on disk, and it finds the events of a run: the changes of its Boolean
+outputs.
 """
 from __future__ import annotations
 
-import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 
+from .errors import CosimError
 from .system import System
 
 _DTYPE = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
@@ -35,6 +40,11 @@ class Recorder:
                     dtype = np.bool_ if kind == "Boolean" else _DTYPE[kind]
                     self._columns.append((f"{name}.{port.name}", dtype, block, port.index))
         self._ticks = np.empty(n_ticks + 1, dtype=np.int64)
+        self._stream = None
+        self._stream_path: Optional[Path] = None
+        self._row_format = ",".join(["%.17g"] + ["%d" if dtype != np.float64 else "%.17g"
+                                                 for _, dtype, _, _ in self._columns]) + "\n"
+        self._row_cells = [(block, index, dtype == np.bool_) for _, dtype, block, index in self._columns]
 
     def sample(self, tick: int) -> None:
         row = self._rows
@@ -42,6 +52,73 @@ class Recorder:
         for view, block in self._sources:
             block[row] = view
         self._rows += 1
+        if self._stream is not None:
+            self._write_row(row)
+
+    # streaming
+
+    def stream_to(self, path) -> Path:
+        """Write the rows recorded so far, then every new row, to ``path`` + ``.partial``.
+
+        The file is line-buffered: every completed row reaches the operating
+        system before the next step, so it survives the process being killed.
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._stream_path = path
+        self._stream = open(partial_path(path), "w", buffering=1, encoding="utf-8", newline="\n")
+        self._stream.write(",".join(self.column_names) + "\n")
+        for row in range(self._rows):
+            self._write_row(row)
+        return partial_path(path)
+
+    def _write_row(self, row: int) -> None:
+        cells = [self._ticks[row] * self.base_step]
+        cells += [bool(block[row, index]) if boolean else block[row, index]
+                  for block, index, boolean in self._row_cells]
+        self._stream.write(self._row_format % tuple(cells))
+
+    def finish(self) -> Optional[Path]:
+        """Close the stream and move it to its final name in one atomic rename."""
+        if self._stream is None:
+            return None
+        self._stream.close()
+        self._stream = None
+        partial_path(self._stream_path).replace(self._stream_path)
+        return self._stream_path
+
+    def abandon(self) -> None:
+        """Close the stream after a failure, leaving the ``.partial`` file with every completed row."""
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
+
+    # checkpoints
+
+    def rows(self) -> List[np.ndarray]:
+        """The recorded ticks and raw blocks, for a checkpoint."""
+        return [self._ticks[:self._rows].copy()] + [block[:self._rows].copy() for _, block in self._sources]
+
+    def restore_rows(self, arrays: List[np.ndarray]) -> None:
+        """Put back the rows saved by :meth:`rows`."""
+        expected = 1 + len(self._sources)
+        if len(arrays) != expected:
+            raise CosimError(f"checkpoint holds {len(arrays) - 1} result blocks, the system records {expected - 1}")
+        ticks, blocks = arrays[0], arrays[1:]
+        rows = len(ticks)
+        if rows > len(self._ticks):
+            raise CosimError(f"checkpoint holds {rows} rows, more than the run has ({len(self._ticks)})")
+        for (_, block), saved in zip(self._sources, blocks):
+            if saved.shape != (rows, block.shape[1]) or saved.dtype != block.dtype:
+                raise CosimError(f"checkpoint result block {saved.shape} {saved.dtype} does not fit the "
+                                 f"system's {(rows, block.shape[1])} {block.dtype}")
+            block[:rows] = saved
+        self._ticks[:rows] = ticks
+        self._rows = rows
+
+    @property
+    def boolean_columns(self) -> List[str]:
+        return [name for name, dtype, _, _ in self._columns if dtype == np.bool_]
 
     @property
     def column_names(self) -> List[str]:
@@ -58,25 +135,47 @@ class Recorder:
         return result
 
 
-def write_csv(result: np.ndarray, path) -> Path:
-    """Write a structured result as CSV, atomically (a temporary file renamed into place)."""
+@dataclass(frozen=True)
+class Event:
+    """The changes of one Boolean output over a run."""
+
+    variable: str  # component.variable
+    initial: bool
+    first_time: float  # of the first change
+    changes: int
+    last_time: float
+
+    def __str__(self):
+        return (f"event: {self.variable} became {str(not self.initial).lower()} at t = {self.first_time:g} s "
+                f"({self.changes} change{'s' if self.changes != 1 else ''}, last at t = {self.last_time:g} s)")
+
+
+def find_events(result: np.ndarray, variables) -> List[Event]:
+    """The Boolean outputs among ``variables`` that change during the run, in column order."""
+    events = []
+    for name in variables:
+        values = result[name]
+        changed = np.flatnonzero(values[1:] != values[:-1]) + 1
+        if len(changed):
+            events.append(Event(name, bool(values[0]), float(result["time"][changed[0]]), len(changed),
+                                float(result["time"][changed[-1]])))
+    return events
+
+
+def partial_path(path) -> Path:
+    """Where a results file is streamed while its run goes on."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    names = result.dtype.names
-    formats = ["%.17g" if result.dtype[name].kind == "f" else "%d" for name in names]
-    np.savetxt(temporary, _as_columns(result), delimiter=",", header=",".join(names), comments="", fmt=formats)
-    temporary.replace(path)
-    return path
-
-
-def _as_columns(result: np.ndarray) -> np.ndarray:
-    table = np.empty((len(result), len(result.dtype.names)), dtype=object)
-    for j, name in enumerate(result.dtype.names):
-        table[:, j] = result[name].astype(np.int64) if result.dtype[name].kind in "bi" else result[name]
-    return table
+    return path.with_name(path.name + ".partial")
 
 
 def read_csv(path) -> np.ndarray:
-    """Read a CSV written by :func:`write_csv` back into a structured array."""
-    return np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=None, encoding="utf-8")
+    """Read a CSV streamed by :meth:`Recorder.stream_to` back into a structured array.
+
+    A last line without its newline (a run killed while writing it) is left out.
+    """
+    text = Path(path).read_text(encoding="utf-8")
+    if not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]
+    lines = text.splitlines()
+    data = np.genfromtxt(lines, delimiter=",", names=True, deletechars="", dtype=None, encoding="utf-8")
+    return np.atleast_1d(data)

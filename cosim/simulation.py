@@ -3,10 +3,14 @@
 fmpy's own ``simulate_ssp`` ignores the SSD's ParameterBindings and parameter
 sets; this master applies them (SSD bindings, then the chosen ``.ssv``, then
 ``--set`` overrides), steps the components with a fixed-step algorithm in
-integer ticks and records every output.
+integer ticks and records every output.  It can stream the results to a CSV
+as they are produced, take checkpoints and resume from one, and reports the
+changes of Boolean outputs (a slack tether, a sensor out of range...) as
+events without knowing what they mean.
 """
 from __future__ import annotations
 
+import json
 import time as wallclock
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,12 +18,13 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from . import checkpoint as checkpoints
 from . import ssp
 from .algorithm import ALGORITHMS, step_ratios
 from .errors import CosimError
-from .recorder import Recorder
+from .recorder import Event, Recorder, find_events
 from .slaves import LogRecord
-from .system import build_system
+from .system import build_system, restore, state_of
 
 
 @dataclass
@@ -32,6 +37,8 @@ class SimulationResult:
     algorithm: str
     wall_time: float
     log: List[LogRecord] = field(default_factory=list)
+    events: List[Event] = field(default_factory=list)
+    output: Optional[Path] = None  # the CSV the run streamed, if any
 
 
 def _ticks(duration: float, step: float, what: str) -> int:
@@ -44,6 +51,7 @@ def _ticks(duration: float, step: float, what: str) -> int:
 def simulate(ssp_path, parameter_set: Optional[str] = None, overrides: Sequence[str] = (),
              stop_time: Optional[float] = None, step_size: Optional[float] = None,
              algorithm: str = "gauss-seidel", component_steps: Optional[Dict[str, float]] = None,
+             output=None, checkpoint=None, checkpoint_every: Optional[float] = None, resume=None,
              ) -> SimulationResult:
     """Co-simulate the system of an SSP archive.
 
@@ -57,6 +65,21 @@ def simulate(ssp_path, parameter_set: Optional[str] = None, overrides: Sequence[
         fixed-step annotation
     algorithm : ``"gauss-seidel"`` (components in dependency order) or ``"jacobi"``
     component_steps : a component's own step in seconds, a whole multiple of ``step_size``
+    output : path of a CSV to stream the results to: rows go to ``output.partial``
+        as they are produced (a killed run leaves every completed step there)
+        and the file is renamed to ``output`` when the run ends
+    checkpoint : path of a checkpoint file, rewritten atomically every
+        ``checkpoint_every`` simulated seconds (default: a tenth of the run)
+        and at the end
+    resume : path of a checkpoint to resume from; the configuration must be
+        the same as the checkpoint's, and the results are bit for bit those of
+        an uninterrupted run
+
+    Returns
+    -------
+    SimulationResult
+        ``events`` lists the Boolean outputs declared as connectors in the SSD
+        that changed during the run, also logged with status ``EVENT``.
 
     Raises
     ------
@@ -75,19 +98,73 @@ def simulate(ssp_path, parameter_set: Optional[str] = None, overrides: Sequence[
             raise CosimError(f"{Path(ssp_path).name}: stop time must be after the start time, got {stop!r}")
         start_tick = _ticks(structure.start_time, step, "start time")
         stop_tick = _ticks(stop, step, "stop time")
+        every = _ticks(checkpoint_every, step, "checkpoint interval") if checkpoint_every else None
+        if every is not None and every < 1:
+            raise CosimError(f"checkpoint interval must be at least one step, got {checkpoint_every!r} s")
+        every = every or max((stop_tick - start_tick) // 10, 1)
+        configuration = json.loads(json.dumps({
+            "ssp_sha256": checkpoints.file_digest(ssp_path), "parameter_set": parameter_set,
+            "overrides": list(overrides), "stop_time": stop, "step_size": step, "algorithm": algorithm,
+            "component_steps": dict(component_steps or {})}))
+        saved = None
+        if resume is not None:
+            saved = checkpoints.load(resume)
+            checkpoints.check_configuration(resume, saved.configuration, configuration)
         started = wallclock.perf_counter()
         system = build_system(structure, parameter_set, overrides, structure.start_time, stop)
+        recorder = None
         try:
             ratios = step_ratios(system, step, component_steps or {})
             stepper = ALGORITHMS[algorithm](system, step, ratios)
             recorder = Recorder(system, stop_tick - start_tick, step)
-            recorder.sample(start_tick)
-            for tick in range(start_tick, stop_tick):
+            first_tick = start_tick
+            if saved is None:
+                recorder.sample(start_tick)
+            else:
+                first_tick = _resume(system, recorder, saved, resume, start_tick, stop_tick)
+            if output is not None:
+                recorder.stream_to(output)
+            for tick in range(first_tick, stop_tick):
                 stepper.step(tick)
                 recorder.sample(tick + 1)
+                if checkpoint is not None and (tick + 1 - start_tick) % every == 0 and tick + 1 < stop_tick:
+                    _save(checkpoint, configuration, tick + 1, system, recorder)
+            if checkpoint is not None:
+                _save(checkpoint, configuration, stop_tick, system, recorder)
+            written = recorder.finish()
+        except BaseException:
+            if recorder is not None:
+                recorder.abandon()
+            raise
         finally:
             system.terminate()
-        return SimulationResult(recorder.result(), system.parameters, step, algorithm,
-                                wallclock.perf_counter() - started, system.log)
+        data = recorder.result()
+        # the Boolean outputs the SSD exposes as connectors are the ones it means as events
+        declared = {f"{name}.{connector}" for name, component in structure.components.items()
+                    for connector in component.connectors}
+        events = find_events(data, [name for name in recorder.boolean_columns if name in declared])
+        log = system.log + [LogRecord(event.variable.partition(".")[0], "EVENT", "events", str(event))
+                            for event in events]
+        return SimulationResult(data, system.parameters, step, algorithm,
+                                wallclock.perf_counter() - started, log, events, written)
     finally:
         structure.close()
+
+
+def _save(path, configuration: dict, tick: int, system, recorder: Recorder) -> None:
+    checkpoints.save(path, checkpoints.Checkpoint(configuration, tick, state_of(system), recorder.rows()))
+
+
+def _resume(system, recorder: Recorder, saved: checkpoints.Checkpoint, path, start_tick: int,
+            stop_tick: int) -> int:
+    """Put the slaves and the recorder back where the checkpoint left them; return its tick."""
+    if list(saved.states) != list(system.slaves):
+        raise CosimError(f"{Path(path).name}: the checkpoint holds components {list(saved.states)}, "
+                         f"the system has {list(system.slaves)}")
+    if not start_tick <= saved.tick <= stop_tick or len(saved.rows[0]) != saved.tick - start_tick + 1:
+        raise CosimError(f"{Path(path).name}: tick {saved.tick} does not fit the run or its rows")
+    restore(system, saved.states)
+    for slave in system.slaves.values():
+        slave.time = saved.tick * recorder.base_step
+    recorder.restore_rows(saved.rows)
+    return saved.tick

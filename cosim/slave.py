@@ -162,12 +162,36 @@ class ModelSlave(Fmi2Slave):
         declare(self, self.VARIABLES)
         self._outputs = tuple(v.name for v in self.VARIABLES if v.causality in ("output", "calculatedParameter"))
         self.model = None
+        self._initializing = False
 
     def make_model(self, parameters: dict):
         raise NotImplementedError
 
+    def enter_initialization_mode(self):
+        self._initializing = True
+
     def exit_initialization_mode(self):
+        self._initializing = False
         self._run(self._initialize)
+
+    # FMI 2.0: in initialization mode the outputs and calculated parameters (initial="calculated")
+    # follow the parameters and inputs set so far; hosts such as libcosim read them there to pass
+    # initial values between FMUs, so answer from a model built on the current values
+    def get_real(self, vrs):
+        self._update_initial_outputs()
+        return super().get_real(vrs)
+
+    def get_integer(self, vrs):
+        self._update_initial_outputs()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs):
+        self._update_initial_outputs()
+        return super().get_boolean(vrs)
+
+    def _update_initial_outputs(self):
+        if self._initializing:
+            self._run(self._initialize)
 
     def do_step(self, current_time, step_size):
         self._run(self._step, current_time, step_size)

@@ -7,7 +7,6 @@ allocation.  Connections copy between these arrays directly.
 """
 from __future__ import annotations
 
-import ctypes
 from dataclasses import dataclass
 from typing import Dict, List, Optional
 
@@ -174,11 +173,7 @@ class Slave:
         try:
             self.fmu.terminate()
         finally:
-            self.fmu.freeInstance()
+            # free the instance but keep the shared library loaded: unloading pythonfmu's library
+            # (it owns a C++ thread and static Python state) at run time corrupted the heap at exit
+            self.fmu.fmi2FreeInstance(self.fmu.component)
 
-
-def buffer_view(values: ctypes.Array):
-    """A NumPy view on a ctypes value array (no copy)."""
-    import numpy as np
-
-    return np.ctypeslib.as_array(values)

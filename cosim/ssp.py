@@ -11,10 +11,12 @@ from __future__ import annotations
 import math
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Dict, List, Optional, Tuple
 from xml.etree import ElementTree as ET
+from xml.parsers import expat
 
 from .errors import CosimError
 
@@ -90,19 +92,49 @@ class SystemStructure:
             self._temporary = None
 
 
+class _DoctypeFound(Exception):
+    pass
+
+
+def _refuse(*_):
+    raise _DoctypeFound
+
+
 def parse_xml(path: Path) -> ET.Element:
-    """Parse an XML file, refusing DTDs (and so every entity trick)."""
+    """Parse an XML file, refusing DTDs (and so every entity trick).
+
+    The check runs in expat itself, before any entity could be expanded, so
+    it holds whatever the document's encoding (a byte search would miss a
+    UTF-16 DOCTYPE).
+    """
     data = path.read_bytes()
-    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
-        raise CosimError(f"{path.name}: XML with a DOCTYPE or entities is refused")
+    screen = expat.ParserCreate()
+    screen.StartDoctypeDeclHandler = screen.EntityDeclHandler = _refuse
+    screen.ExternalEntityRefHandler = _refuse
     try:
+        screen.Parse(data, True)
         return ET.fromstring(data)
-    except ET.ParseError as error:
-        raise CosimError(f"{path.name}: not well-formed XML ({error})") from None
+    except _DoctypeFound:
+        raise CosimError(f"{path.name}: XML with a DOCTYPE or entities is refused") from None
+    except (expat.ExpatError, ET.ParseError, ValueError, LookupError) as error:
+        raise CosimError(f"{path.name}: not well-formed XML ({_first_line(error)})") from None
+
+
+def _first_line(error: Exception) -> str:
+    lines = str(error).strip().splitlines()
+    return lines[0] if lines else type(error).__name__
 
 
 def _tag(prefix: str, name: str) -> str:
     return f"{{{NS[prefix]}}}{name}"
+
+
+def _archive_path(source: str, what: str) -> str:
+    """``source`` if it names a member inside the archive; refuse absolute paths and ``..``."""
+    name = PurePosixPath(source)
+    if name.is_absolute() or ".." in name.parts or "\\" in source or ":" in source or not name.parts:
+        raise CosimError(f"SystemStructure.ssd: {what} '{source}' is not a path inside the archive")
+    return source
 
 
 def _bindings(element: ET.Element, where: str) -> Tuple[str, ...]:
@@ -111,7 +143,7 @@ def _bindings(element: ET.Element, where: str) -> Tuple[str, ...]:
         source = binding.get("source")
         if not source:
             raise CosimError(f"SystemStructure.ssd: a ParameterBinding of {where} has no source (inline values are not supported)")
-        sources.append(source)
+        sources.append(_archive_path(source, f"the ParameterBinding source of {where}"))
     return tuple(sources)
 
 
@@ -144,6 +176,7 @@ def read_ssd(path: Path) -> Tuple[str, Dict[str, Component], List[Connection], T
             raise CosimError(f"{path.name}: a Component lacks its name or source")
         if name in components:
             raise CosimError(f"{path.name}: duplicate component name '{name}'")
+        _archive_path(source, f"the source of component '{name}'")
         connectors = {}
         for connector_element in element.findall("ssd:Connectors/ssd:Connector", NS):
             connector = _connector(connector_element, name)
@@ -155,6 +188,10 @@ def read_ssd(path: Path) -> Tuple[str, Dict[str, Component], List[Connection], T
         if not all(attributes):
             raise CosimError(f"{path.name}: a Connection lacks startElement/startConnector/endElement/endConnector "
                              "(connections to the system's own connectors are not supported)")
+        for element_name in (attributes[0], attributes[2]):
+            if element_name not in components:
+                raise CosimError(f"{path.name}: connection {Connection(*attributes)} names unknown component "
+                                 f"'{element_name}'")
         connections.append(Connection(*attributes))
     experiment = {}
     default = root.find("ssd:DefaultExperiment", NS)
@@ -224,9 +261,22 @@ def _safe_extract(archive: zipfile.ZipFile, archive_path: Path, folder: Path) ->
         raise CosimError(f"{archive_path.name}: unpacks to {unpacked} bytes, far more than the archive; refused")
     for member in members:
         name = PurePosixPath(member.filename)
-        if name.is_absolute() or ".." in name.parts or "\\" in member.filename or ":" in name.parts[0]:
+        if not name.parts or name.is_absolute() or ".." in name.parts or "\\" in member.filename \
+                or ":" in name.parts[0]:
             raise CosimError(f"{archive_path.name}: member '{member.filename}' would be extracted outside the archive folder")
     archive.extractall(folder)
+
+
+def extract_archive(path: Path, folder: Path) -> None:
+    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            _safe_extract(archive, path, folder)
+    except zipfile.BadZipFile:
+        raise CosimError(f"{path.name}: not a zip archive") from None
+    except (NotImplementedError, RuntimeError, EOFError, OSError, zlib.error) as error:
+        # unsupported compression, encryption, truncated or corrupt members
+        raise CosimError(f"{path.name}: unreadable archive ({_first_line(error)})") from None
 
 
 def load(path) -> SystemStructure:
@@ -241,11 +291,7 @@ def load(path) -> SystemStructure:
     temporary = tempfile.TemporaryDirectory(prefix="cosim_ssp_")
     folder = Path(temporary.name)
     try:
-        try:
-            with zipfile.ZipFile(path) as archive:
-                _safe_extract(archive, path, folder)
-        except zipfile.BadZipFile:
-            raise CosimError(f"{path.name}: not an SSP archive (not a zip file)") from None
+        extract_archive(path, folder)
         ssd = folder / "SystemStructure.ssd"
         if not ssd.is_file():
             raise CosimError(f"{path.name}: no SystemStructure.ssd in the archive")

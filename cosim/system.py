@@ -6,12 +6,19 @@ applies parameters; the algorithms in :mod:`cosim.algorithm` only step it.
 """
 from __future__ import annotations
 
+import atexit
+import hashlib
+import os
+import shutil
+import tempfile
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from fmpy import extract, read_model_description
+from fmpy import platform, read_model_description, sharedLibraryExtension
 
+from . import build, ssp
 from .errors import CosimError
 from .slaves import LogRecord, Port, Slave
 from .ssp import ParameterValue, SystemStructure, convert, read_ssv
@@ -140,6 +147,70 @@ def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]
     return links
 
 
+def _feedthrough(slave: Slave) -> Dict[str, List[str]]:
+    """Inputs each output depends on directly; no dependencies attribute means all of them (FMI 2.0)."""
+    inputs = [v.name for v in slave.model_description.modelVariables if v.causality == "input"]
+    feeds = {}
+    for unknown in slave.model_description.outputs:
+        depends = inputs if unknown.dependencies is None else [v.name for v in unknown.dependencies
+                                                                  if v.causality == "input"]
+        feeds[unknown.variable.name] = depends
+    return feeds
+
+
+def find_algebraic_loop(structure: SystemStructure, slaves: Dict[str, Slave]) -> Optional[List[str]]:
+    """A cycle of ``component.variable`` ports through direct-feedthrough outputs, or None.
+
+    The graph has an edge from each connected output to its input, and from
+    each input to the outputs of the same FMU that depend on it directly.  A
+    fixed-step master cannot order such a cycle: every member needs the
+    others' current values.
+    """
+    edges: Dict[str, List[str]] = {}
+    for connection in structure.connections:
+        edges.setdefault(f"{connection.start_element}.{connection.start_connector}", []).append(
+            f"{connection.end_element}.{connection.end_connector}")
+    for name, slave in slaves.items():
+        for output, inputs in _feedthrough(slave).items():
+            for input_name in inputs:
+                edges.setdefault(f"{name}.{input_name}", []).append(f"{name}.{output}")
+    state: Dict[str, int] = {}  # 1 on the current path, 2 finished
+
+    for root in sorted(edges):
+        if state.get(root):
+            continue
+        path, iterators = [root], [iter(edges.get(root, ()))]
+        state[root] = 1
+        while path:
+            following = next(iterators[-1], None)
+            if following is None:
+                state[path.pop()] = 2
+                iterators.pop()
+            elif state.get(following) == 1:
+                return path[path.index(following):] + [following]
+            elif not state.get(following):
+                state[following] = 1
+                path.append(following)
+                iterators.append(iter(edges.get(following, ())))
+    return None
+
+
+def _check_binary(fmu_path: Path, description) -> None:
+    identifier = description.coSimulation.modelIdentifier
+    member = f"binaries/{platform}/{identifier}{sharedLibraryExtension}"
+    with zipfile.ZipFile(fmu_path) as archive:
+        names = set(archive.namelist())
+        if member not in names:
+            raise CosimError(f"{fmu_path.name}: no {platform} binary ({member} is missing)")
+        if description.generationTool == build.GENERATION_TOOL:
+            # this project's GUIDs are a hash of the archive's contents: a binary or script
+            # swapped after the build, or an edited modelDescription, no longer matches
+            files = {name: archive.read(name) for name in names}
+    if description.generationTool == build.GENERATION_TOOL and build.content_guid(files) != description.guid:
+        raise CosimError(f"{fmu_path.name}: GUID {description.guid} does not match the FMU's binary and "
+                         "resources (the archive was changed after it was built)")
+
+
 def _check_connectors(structure: SystemStructure, slaves: Dict[str, Slave]) -> None:
     for name, component in structure.components.items():
         for connector in component.connectors.values():
@@ -153,6 +224,28 @@ def _check_connectors(structure: SystemStructure, slaves: Dict[str, Slave]) -> N
             if connector.unit is not None and connector.unit != variable.unit:
                 raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' has unit "
                                  f"{connector.unit!r} but the FMU variable has {variable.unit!r}")
+
+
+_EXTRACTED: Dict[str, str] = {}
+
+
+def _extracted(fmu_path: Path) -> str:
+    """The folder of an FMU extracted once per process, keyed by its content.
+
+    Shared libraries stay loaded for the life of the process (see
+    :meth:`cosim.slaves.Slave.terminate`), so every run of the same FMU must
+    load it from the same path instead of mapping a new copy each time.
+    """
+    digest = hashlib.sha256(fmu_path.read_bytes()).hexdigest()
+    if digest not in _EXTRACTED:
+        root = Path(tempfile.gettempdir()) / f"cosim_fmu_{os.getpid()}"
+        if not _EXTRACTED:
+            atexit.register(shutil.rmtree, root, True)
+        folder = root / digest[:16]
+        if not (folder / "modelDescription.xml").exists():
+            ssp.extract_archive(fmu_path, folder)
+        _EXTRACTED[digest] = str(folder)
+    return _EXTRACTED[digest]
 
 
 def build_system(structure: SystemStructure, parameter_set: Optional[str] = None,
@@ -172,15 +265,21 @@ def build_system(structure: SystemStructure, parameter_set: Optional[str] = None
                 try:
                     description = read_model_description(str(fmu_path), validate=True)
                 except Exception as error:
-                    raise CosimError(f"{fmu_path.name}: invalid FMU ({str(error).splitlines()[0]})") from None
+                    problems = getattr(error, "problems", None) or [str(error)]  # fmpy's ValidationError lists them
+                    raise CosimError(f"{fmu_path.name}: invalid FMU ({' '.join(str(problems[0]).split())}"
+                                     f"{f'; {len(problems) - 1} more problems' if len(problems) > 1 else ''})") from None
                 if description.coSimulation is None:
-                    raise CosimError(f"{fmu_path.name}: not a co-simulation FMU")
-                unzipped[component.source] = (description, extract(str(fmu_path),
-                                                                   str(structure.folder / f"_{fmu_path.stem}")))
+                    raise CosimError(f"{fmu_path.name}: not a co-simulation FMU (model exchange only)")
+                _check_binary(fmu_path, description)
+                unzipped[component.source] = (description, _extracted(fmu_path))
             description, directory = unzipped[component.source]
             slaves[name] = Slave(name, description, directory, log)
         _check_connectors(structure, slaves)
         links = _check_connection_types(structure, slaves)
+        loop = find_algebraic_loop(structure, slaves)
+        if loop:
+            raise CosimError(f"SystemStructure.ssd: algebraic loop through direct-feedthrough outputs: "
+                             f"{' -> '.join(loop)}")
         applied = _apply_parameters(slaves, values)
         outgoing = {name: [link for link in links if link.source is slave] for name, slave in slaves.items()}
         # initialize in stepping order, passing each one's initial outputs on, so that for example

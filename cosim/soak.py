@@ -1,0 +1,128 @@
+"""The soak: the closed loop held for hours of simulated time, as a pointing-stability study runs it.
+
+:func:`soak` steps the system of an SSP for ``hours`` without recording every
+output (a day at 0.05 s would be 1.7 million rows), and at the end of each
+segment measures what a long run must keep:
+
+* memory: the process's resident set size, which must stay flat;
+* time bookkeeping: the master's time is ``tick * h`` by construction, so the
+  check is on the FMU side, that the sampled controller took exactly one
+  sample per period ``T`` (its prior estimate changes at every sample and
+  nowhere else) and refused no step;
+* the attitude: its rms and largest magnitude, which must stay bounded.
+
+The 24-hour run belongs in the benchmark; the tests run a shortened one.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time as wallclock
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence
+
+from . import ssp
+from .algorithm import GaussSeidel, step_ratios
+from .errors import CosimError
+from .system import build_system
+
+
+@dataclass
+class SoakSegment:
+    end_time: float  # s
+    rss_bytes: int
+    attitude_rms: float  # rad
+    attitude_max: float  # rad, largest magnitude
+    controller_samples: int
+    expected_samples: int
+    log_records: int  # the FMUs' log so far: it must not grow without bound
+
+
+@dataclass
+class SoakReport:
+    hours: float
+    step_size: float
+    sample_period: float
+    wall_time: float
+    final_time: float
+    segments: List[SoakSegment] = field(default_factory=list)
+
+    @property
+    def rss_growth_bytes(self) -> int:
+        """Resident memory at the end minus after the first segment (the first one warms up)."""
+        return self.segments[-1].rss_bytes - self.segments[0].rss_bytes
+
+    @property
+    def samples_missed(self) -> int:
+        return sum(abs(s.controller_samples - s.expected_samples) for s in self.segments)
+
+
+def resident_bytes() -> int:
+    """Resident set size of this process (Linux /proc)."""
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def soak(ssp_path, hours: float = 24.0, segments: int = 24, parameter_set: Optional[str] = None,
+         overrides: Sequence[str] = (), settle_time: float = 20.0) -> SoakReport:
+    """Run the closed loop of ``ssp_path`` for ``hours`` and measure each of ``segments`` equal parts.
+
+    Parameters
+    ----------
+    ssp_path : the ``.ssp`` of the tethered-pointing system
+    hours : simulated duration
+    segments : number of measurement segments (a day in 24 gives one per hour)
+    parameter_set, overrides : as for :func:`cosim.simulation.simulate`
+    settle_time : seconds left out of the attitude statistics at the start
+        (the initial 80 arcsec transient)
+
+    Raises
+    ------
+    CosimError
+        For a mistake in the input or an FMU failure (a refused step included).
+    """
+    structure = ssp.load(ssp_path)
+    try:
+        step = structure.step_size
+        stop = hours * 3600.0
+        total_ticks = round(stop / step)
+        if segments < 1 or total_ticks % segments:
+            raise CosimError(f"soak: {hours!r} h is not {segments} whole segments of communication steps")
+        started = wallclock.perf_counter()
+        system = build_system(structure, parameter_set, overrides, structure.start_time, stop)
+        try:
+            stepper = GaussSeidel(system, step, step_ratios(system, step, {}))
+            vehicle, controller = system.slaves["vehicle"], system.slaves["controller"]
+            sample_period = controller.get_value("sample_period")
+            report = SoakReport(hours, step, sample_period, 0.0, 0.0)
+            per_segment = total_ticks // segments
+            settle_ticks = round(settle_time / step)
+            prior = controller.get_value("attitude_prior")
+            samples_before = 0
+            for segment in range(segments):
+                squares, count, largest, samples = 0.0, 0, 0.0, 0
+                for tick in range(segment * per_segment, (segment + 1) * per_segment):
+                    stepper.step(tick)
+                    new_prior = controller.get_value("attitude_prior")
+                    samples += new_prior != prior
+                    prior = new_prior
+                    if tick + 1 > settle_ticks:
+                        attitude = vehicle.get_value("attitude")
+                        squares += attitude * attitude
+                        count += 1
+                        largest = max(largest, abs(attitude))
+                end_tick = (segment + 1) * per_segment
+                # samples at t = 0, T, 2T, ... strictly before the end of the segment; the one at t = 0
+                # was taken in the first step, which starts at the sample instant
+                expected = math.ceil(end_tick * step / sample_period - 1e-9) - samples_before
+                samples_before += expected
+                report.segments.append(SoakSegment(end_tick * step, resident_bytes(),
+                                                   math.sqrt(squares / count) if count else float("nan"),
+                                                   largest, samples, expected, len(system.log)))
+            report.final_time = total_ticks * step
+        finally:
+            system.terminate()
+        report.wall_time = wallclock.perf_counter() - started
+        return report
+    finally:
+        structure.close()
