@@ -160,7 +160,14 @@ class ModelSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         declare(self, self.VARIABLES)
-        self._outputs = tuple(v.name for v in self.VARIABLES if v.causality in ("output", "calculatedParameter"))
+        self._outputs = tuple(v.name for v in self.VARIABLES if v.causality == "output")
+        self._calculated = tuple(v.name for v in self.VARIABLES if v.causality == "calculatedParameter")
+        # value reference -> attribute name, by type: the getters and setters below run on every step
+        self._readable = {kind: {vr: v.name for vr, v in enumerate(self.VARIABLES) if v.kind == kind}
+                          for kind in ("Real", "Integer", "Boolean")}
+        self._writable = {kind: {vr: v.name for vr, v in enumerate(self.VARIABLES)
+                                 if v.kind == kind and v.causality in ("input", "parameter")}
+                          for kind in ("Real", "Integer", "Boolean")}
         self.model = None
         self._initializing = False
 
@@ -178,16 +185,38 @@ class ModelSlave(Fmi2Slave):
     # follow the parameters and inputs set so far; hosts such as libcosim read them there to pass
     # initial values between FMUs, so answer from a model built on the current values
     def get_real(self, vrs):
-        self._update_initial_outputs()
-        return super().get_real(vrs)
+        return self._get("Real", float, vrs)
 
     def get_integer(self, vrs):
-        self._update_initial_outputs()
-        return super().get_integer(vrs)
+        return self._get("Integer", int, vrs)
 
     def get_boolean(self, vrs):
+        return self._get("Boolean", bool, vrs)
+
+    def set_real(self, vrs, values):
+        self._set("Real", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._set("Integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set("Boolean", vrs, values)
+
+    def _get(self, kind, convert, vrs):
         self._update_initial_outputs()
-        return super().get_boolean(vrs)
+        names = self._readable[kind]
+        try:
+            return [convert(getattr(self, names[vr])) for vr in vrs]
+        except KeyError as error:
+            raise TypeError(f"value reference {error.args[0]} is not a {kind} variable") from None
+
+    def _set(self, kind, vrs, values):
+        names = self._writable[kind]
+        try:
+            for vr, value in zip(vrs, values):
+                setattr(self, names[vr], value)
+        except KeyError as error:
+            raise TypeError(f"value reference {error.args[0]} is not a {kind} input or parameter") from None
 
     def _update_initial_outputs(self):
         if self._initializing:
@@ -200,6 +229,8 @@ class ModelSlave(Fmi2Slave):
     def _initialize(self):
         self.model = self.make_model(parameter_values(self, self.VARIABLES))
         self._copy_outputs()
+        for name in self._calculated:
+            setattr(self, name, getattr(self.model, name))
 
     def _step(self, current_time, step_size):
         self.model.step(current_time, step_size, *[getattr(self, name) for name in self.INPUTS])

@@ -14,7 +14,7 @@ from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real,
-                       fmi2StepFinishedTYPE, fmi2True, fmi2ValueReference)
+                       fmi2StepFinishedTYPE, fmi2True, fmi2ValueReference, fmi2Warning)
 
 from .errors import CosimError
 
@@ -83,6 +83,7 @@ class Slave:
         self._callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._callbacks.componentEnvironment = None
         self._call("instantiate", self.fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+        self._bind_step_calls()
 
     def _log_message(self, environment, instance_name, status, category, message):
         self._log.append(LogRecord(self.name, _STATUS[status] if 0 <= status < 6 else str(status),
@@ -130,23 +131,40 @@ class Slave:
                   "String": self.fmu.getString}[variable.type]
         return self._call(f"getting {name}", getter, [variable.valueReference])[0]
 
-    # one communication step
+    # one communication step: the raw ctypes functions with their arguments bound once, so a
+    # step costs the FMI calls themselves and no fmpy wrapper (about a quarter of a step's time)
+
+    def _bind_step_calls(self) -> None:
+        dll, component = self.fmu.dll, self.fmu.component
+        self._set_calls = [(getattr(dll, f"fmi2Set{kind}"), (component, refs, len(refs), self.inputs.values[kind]),
+                            f"fmi2Set{kind}") for kind, refs in self.inputs.references.items()]
+        self._get_calls = [(getattr(dll, f"fmi2Get{kind}"), (component, refs, len(refs), self.outputs.values[kind]),
+                            f"fmi2Get{kind}") for kind, refs in self.outputs.references.items()]
+        self._do_step = dll.fmi2DoStep
+
+    def _failed_call(self, what: str, status: int):
+        self.failed = True
+        label = _STATUS[status].lower() if 0 <= status < 6 else str(status)
+        raise CosimError(f"{self.name}: {what} failed at t = {self.time!r} s{self._last_error()} "
+                         f"({what} returned {label})")
 
     def set_inputs(self) -> None:
-        for kind, values in self.inputs.values.items():
-            references = self.inputs.references[kind]
-            setter = getattr(self.fmu, f"fmi2Set{kind}")
-            self._call(f"fmi2Set{kind}", setter, self.fmu.component, references, len(references), values)
+        for function, arguments, what in self._set_calls:
+            status = function(*arguments)
+            if status > fmi2Warning:
+                self._failed_call(what, status)
 
     def do_step(self, time: float, step_size: float) -> None:
         self.time = time
-        self._call("doStep", self.fmu.fmi2DoStep, self.fmu.component, time, step_size, fmi2True)
+        status = self._do_step(self.fmu.component, time, step_size, fmi2True)
+        if status > fmi2Warning:
+            self._failed_call("doStep", status)
 
     def get_outputs(self) -> None:
-        for kind, values in self.outputs.values.items():
-            references = self.outputs.references[kind]
-            getter = getattr(self.fmu, f"fmi2Get{kind}")
-            self._call(f"fmi2Get{kind}", getter, self.fmu.component, references, len(references), values)
+        for function, arguments, what in self._get_calls:
+            status = function(*arguments)
+            if status > fmi2Warning:
+                self._failed_call(what, status)
 
     # state
 
