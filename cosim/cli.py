@@ -88,16 +88,16 @@ def campaign_command(arguments) -> None:
     if arguments.out is not None:
         plan = replace(plan, output=Path(arguments.out))
     ssp_path = plan.ssp_path if plan.ssp_path is not None else build.build_all()[1]
-    if arguments.scheduler is None:
-        backend = campaign.LocalBackend(arguments.workers)
-    else:
-        backend = campaign.DaskBackend(arguments.scheduler, arguments.workers)
     if arguments.benchmark:
         print(f"{plan.name}: {len(plan.points) * plan.runs} runs on each backend, from scratch")
         for row in campaign.benchmark(plan, ssp_path):
             print(f"  {row['backend']}: {row['runs']} runs in {row['seconds']:.1f} s, "
                   f"{row['runs_per_second']:.2f} runs/s, same table: {'yes' if row['same_table'] else 'NO'}")
         return
+    if arguments.scheduler is None:
+        backend = campaign.LocalBackend(arguments.workers)
+    else:
+        backend = campaign.DaskBackend(arguments.scheduler, arguments.workers)
     print(f"{plan.name}: on {backend.describe()}, results in {plan.output}")
     result = campaign.run_campaign(plan, ssp_path, backend, progress=not arguments.no_progress,
                                    retry_failed=arguments.retry_failed)
