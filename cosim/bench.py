@@ -147,6 +147,34 @@ def bench_fmpy_simulate_ssp(ssp_path, repetitions: int, stop_time: float = 500.0
     return figures
 
 
+def bench_libcosim(ssp_path, repetitions: int, stop_time: float = 500.0, step_size: float = 0.05) -> dict:
+    """libcosim (Open Simulation Platform) running the same .ssp and FMUs (a Jacobi-type algorithm)."""
+    from .libcosim_run import run_libcosim
+
+    return median_seconds(lambda: run_libcosim(ssp_path, stop_time=stop_time, step_size=step_size), repetitions)
+
+
+def bench_reproduce(ssp_path, jobs_options=(1, 2)) -> dict:
+    """The whole ``cosim reproduce`` campaign with 1 and 2 worker processes (one repetition each)."""
+    from .reproduce import reproduce
+
+    return {str(jobs): median_seconds(lambda jobs=jobs: reproduce(ssp_path, jobs=jobs, progress=False), 1)["median"]
+            for jobs in jobs_options}
+
+
+def bench_soak(ssp_path, hours: float) -> dict:
+    """A closed loop of ``hours``: memory flat, no missed sample, the attitude bounded."""
+    from .soak import soak
+
+    report = soak(ssp_path, hours=hours, segments=max(1, round(hours)))
+    segments = report.segments
+    return {"hours": hours, "wall_time": report.wall_time,
+            "rss_first_mb": segments[0].rss_bytes / 2**20, "rss_last_mb": segments[-1].rss_bytes / 2**20,
+            "missed_samples": sum(abs(s.expected_samples - s.controller_samples) for s in segments),
+            "attitude_max_arcsec": max(s.attitude_max for s in segments) / ARCSEC,
+            "attitude_rms_arcsec_last": segments[-1].attitude_rms / ARCSEC}
+
+
 def accuracy_of_the_default_step(ssp_path, stop_time: float = 500.0, step_size: float = 0.05,
                                  fine_step: float = 0.005) -> dict:
     """Difference of the co-simulation at ``step_size`` from the monolithic reference at ``fine_step``.
@@ -207,11 +235,25 @@ def markdown(results: dict) -> str:
     lines += [f"| {d} | {s:.3f} |" for d, s in scaling["seconds_by_simulated_duration"].items()]
     lines += ["", f"| control loops in one SSP | wall for {results['stop_time']:g} s [s] |", "|---|---|"]
     lines += [f"| {n} | {s:.3f} |" for n, s in scaling["seconds_by_vehicle_count"].items()]
+    if "reproduce_seconds_by_jobs" in results:
+        lines += ["", "| `cosim reproduce` worker processes | wall [s] |", "|---|---|"]
+        lines += [f"| {jobs} | {seconds:.1f} |" for jobs, seconds in results["reproduce_seconds_by_jobs"].items()]
+    if "soak" in results:
+        soak = results["soak"]
+        lines += ["", f"Soak: {soak['hours']:g} h simulated in {soak['wall_time']:.0f} s; resident memory "
+                  f"{soak['rss_first_mb']:.1f} MB after the first hour, {soak['rss_last_mb']:.1f} MB at the end; "
+                  f"{soak['missed_samples']} missed controller samples; attitude at most "
+                  f"{soak['attitude_max_arcsec']:.2f} arcsec (rms {soak['attitude_rms_arcsec_last']:.2f} in the last hour)."]
     return "\n".join(lines) + "\n"
 
 
-def run_benchmark(ssp_path, out: Path, repetitions: int = 5, quick: bool = False) -> dict:
-    """Measure everything and write ``out/bench.json`` and ``out/bench.md``."""
+def run_benchmark(ssp_path, out: Path, repetitions: int = 5, quick: bool = False,
+                  campaign: bool = True, soak_hours: float = 24.0) -> dict:
+    """Measure everything and write ``out/bench.json`` and ``out/bench.md``.
+
+    ``quick`` shortens every run (for the test that the benchmark works);
+    ``campaign`` times the whole paper reproduction; ``soak_hours`` = 0 skips the soak.
+    """
     stop = 50.0 if quick else 500.0
     results: Dict[str, object] = {
         "machine": f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}",
@@ -220,10 +262,15 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 5, quick: bool = False
     results["master"] = bench_master(ssp_path, repetitions, stop)
     results["monolithic"] = bench_monolithic(ssp_path, repetitions, stop)
     results["fmpy_simulate_ssp"] = bench_fmpy_simulate_ssp(ssp_path, min(repetitions, 3), stop)
+    results["libcosim"] = bench_libcosim(ssp_path, min(repetitions, 3), stop)
     results["accuracy"] = accuracy_of_the_default_step(ssp_path, stop)
     results["scaling"] = bench_scaling(ssp_path, 1 if quick else repetitions,
                                        durations=(10.0, 50.0) if quick else (100.0, 500.0, 1000.0, 5000.0),
                                        copies=(1, 2) if quick else (1, 2, 4), stop_time=stop)
+    if campaign:
+        results["reproduce_seconds_by_jobs"] = bench_reproduce(ssp_path)
+    if soak_hours > 0:
+        results["soak"] = bench_soak(ssp_path, soak_hours)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2, default=float))

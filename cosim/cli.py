@@ -122,6 +122,15 @@ def reproduce_command(arguments) -> None:
           f"{paths['report']} and {paths['json']}")
 
 
+def bench_command(arguments) -> None:
+    from . import bench, build
+
+    ssp_path = Path(arguments.ssp) if arguments.ssp else build.build_all()[1]
+    bench.run_benchmark(ssp_path, Path(arguments.out), repetitions=arguments.repetitions, quick=arguments.quick,
+                        campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours)
+    print((Path(arguments.out) / "bench.md").read_text())
+
+
 def parser() -> argparse.ArgumentParser:
     main_parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
     commands = main_parser.add_subparsers(dest="command", required=True)
@@ -170,6 +179,14 @@ def parser() -> argparse.ArgumentParser:
                                   help="sensor-noise seeds per noisy experiment (default: 5, cosim.reproduce.DEFAULT_SEEDS)")
     reproduce_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     reproduce_parser.set_defaults(action=reproduce_command)
+    bench_parser = commands.add_parser("bench", help="measure the master against libcosim, fmpy and its floor")
+    bench_parser.add_argument("ssp", nargs="?", help="the built .ssp (default: build ssp/tethered_pointing.ssp)")
+    bench_parser.add_argument("--out", default="bench", help="folder of bench.json and bench.md (default: bench)")
+    bench_parser.add_argument("--repetitions", type=int, default=5, help="repetitions per figure (median)")
+    bench_parser.add_argument("--quick", action="store_true", help="short runs: checks that the benchmark works")
+    bench_parser.add_argument("--no-campaign", action="store_true", help="skip timing the whole cosim reproduce")
+    bench_parser.add_argument("--soak-hours", type=float, default=24.0, help="simulated hours of the soak (0: none)")
+    bench_parser.set_defaults(action=bench_command)
     return main_parser
 
 

@@ -226,26 +226,36 @@ def _check_connectors(structure: SystemStructure, slaves: Dict[str, Slave]) -> N
                                  f"{connector.unit!r} but the FMU variable has {variable.unit!r}")
 
 
-_EXTRACTED: Dict[str, str] = {}
+_LOADED: Dict[str, tuple] = {}
 
 
-def _extracted(fmu_path: Path) -> str:
-    """The folder of an FMU extracted once per process, keyed by its content.
+def _loaded(fmu_path: Path) -> tuple:
+    """(model description, extracted folder) of an FMU, checked and extracted once per process.
 
-    Shared libraries stay loaded for the life of the process (see
-    :meth:`cosim.slaves.Slave.terminate`), so every run of the same FMU must
-    load it from the same path instead of mapping a new copy each time.
+    Keyed by the FMU's content: shared libraries stay loaded for the life of
+    the process (see :meth:`cosim.slaves.Slave.terminate`), so every run of
+    the same FMU must load it from the same path instead of mapping a new
+    copy, and validation and the GUID check need not be repeated per run.
     """
     digest = hashlib.sha256(fmu_path.read_bytes()).hexdigest()
-    if digest not in _EXTRACTED:
+    if digest not in _LOADED:
+        try:
+            description = read_model_description(str(fmu_path), validate=True)
+        except Exception as error:
+            problems = getattr(error, "problems", None) or [str(error)]  # fmpy's ValidationError lists them
+            raise CosimError(f"{fmu_path.name}: invalid FMU ({' '.join(str(problems[0]).split())}"
+                             f"{f'; {len(problems) - 1} more problems' if len(problems) > 1 else ''})") from None
+        if description.coSimulation is None:
+            raise CosimError(f"{fmu_path.name}: not a co-simulation FMU (model exchange only)")
+        _check_binary(fmu_path, description)
         root = Path(tempfile.gettempdir()) / f"cosim_fmu_{os.getpid()}"
-        if not _EXTRACTED:
+        if not _LOADED:
             atexit.register(shutil.rmtree, root, True)
         folder = root / digest[:16]
         if not (folder / "modelDescription.xml").exists():
             ssp.extract_archive(fmu_path, folder)
-        _EXTRACTED[digest] = str(folder)
-    return _EXTRACTED[digest]
+        _LOADED[digest] = (description, str(folder))
+    return _LOADED[digest]
 
 
 def build_system(structure: SystemStructure, parameter_set: Optional[str] = None,
@@ -261,17 +271,7 @@ def build_system(structure: SystemStructure, parameter_set: Optional[str] = None
         for name in order:
             component = structure.components[name]
             if component.source not in unzipped:
-                fmu_path = structure.folder / component.source
-                try:
-                    description = read_model_description(str(fmu_path), validate=True)
-                except Exception as error:
-                    problems = getattr(error, "problems", None) or [str(error)]  # fmpy's ValidationError lists them
-                    raise CosimError(f"{fmu_path.name}: invalid FMU ({' '.join(str(problems[0]).split())}"
-                                     f"{f'; {len(problems) - 1} more problems' if len(problems) > 1 else ''})") from None
-                if description.coSimulation is None:
-                    raise CosimError(f"{fmu_path.name}: not a co-simulation FMU (model exchange only)")
-                _check_binary(fmu_path, description)
-                unzipped[component.source] = (description, _extracted(fmu_path))
+                unzipped[component.source] = _loaded(structure.folder / component.source)
             description, directory = unzipped[component.source]
             slaves[name] = Slave(name, description, directory, log)
         _check_connectors(structure, slaves)
