@@ -27,14 +27,18 @@ def step_ratios(system: System, base_step: float, component_steps: Dict[str, flo
     return ratios
 
 
-class GaussSeidel:
-    """Step the components one after another; each sees the newest outputs of the ones before it."""
-
-    name = "gauss-seidel"
+class _FixedStep:
+    """The schedule both algorithms share: (slave, step ratio, its outgoing links), in stepping order."""
 
     def __init__(self, system: System, base_step: float, ratios: Dict[str, int]):
         self.base_step = base_step
         self._schedule = [(slave, ratios[name], system.outgoing[name]) for name, slave in system.slaves.items()]
+
+
+class GaussSeidel(_FixedStep):
+    """Step the components one after another; each sees the newest outputs of the ones before it."""
+
+    name = "gauss-seidel"
 
     def step(self, tick: int) -> None:
         time = tick * self.base_step
@@ -52,14 +56,10 @@ class GaussSeidel:
                 link.transfer()
 
 
-class Jacobi:
+class Jacobi(_FixedStep):
     """Step every due component from the same outputs, then exchange."""
 
     name = "jacobi"
-
-    def __init__(self, system: System, base_step: float, ratios: Dict[str, int]):
-        self.base_step = base_step
-        self._schedule = [(slave, ratios[name], system.outgoing[name]) for name, slave in system.slaves.items()]
 
     def step(self, tick: int) -> None:
         time = tick * self.base_step
