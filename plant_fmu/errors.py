@@ -29,6 +29,8 @@ def _as_real(error_type, name, value, unit):
     because a flag or text passed where a length or a time is expected is
     always a wiring mistake.
     """
+    if type(value) is float:  # the common case, on every step: skip the slow ABC check
+        return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise error_type(f"{name} must be a real number, got {_describe(value, unit)}")
     return float(value)
