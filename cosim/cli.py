@@ -6,6 +6,7 @@ status 2; results already written stay in place.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -203,5 +204,21 @@ def main(argv=None) -> int:
     return 0
 
 
+def entry() -> None:
+    """The console script: :func:`main`, then leave without tearing down the FMUs' native state.
+
+    pythonfmu's shared library is not safe to finalize with the interpreter (a process that
+    loaded it has, rarely, aborted at exit after its work was done); results are written and
+    flushed by then, so the process ends with ``os._exit`` and the status of :func:`main`.
+    """
+    from .system import remove_extracted
+
+    status = main()
+    remove_extracted()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -248,14 +248,23 @@ def _loaded(fmu_path: Path) -> tuple:
         if description.coSimulation is None:
             raise CosimError(f"{fmu_path.name}: not a co-simulation FMU (model exchange only)")
         _check_binary(fmu_path, description)
-        root = Path(tempfile.gettempdir()) / f"cosim_fmu_{os.getpid()}"
         if not _LOADED:
-            atexit.register(shutil.rmtree, root, True)
-        folder = root / digest[:16]
+            atexit.register(remove_extracted)
+        folder = _extraction_root() / digest[:16]
         if not (folder / "modelDescription.xml").exists():
             ssp.extract_archive(fmu_path, folder)
         _LOADED[digest] = (description, str(folder))
     return _LOADED[digest]
+
+
+def _extraction_root() -> Path:
+    return Path(tempfile.gettempdir()) / f"cosim_fmu_{os.getpid()}"
+
+
+def remove_extracted() -> None:
+    """Delete this process's extracted FMUs (their libraries may stay mapped: Linux allows it)."""
+    shutil.rmtree(_extraction_root(), ignore_errors=True)
+    _LOADED.clear()
 
 
 def build_system(structure: SystemStructure, parameter_set: Optional[str] = None,
