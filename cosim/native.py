@@ -34,16 +34,22 @@ FLAGS = ("-std=gnu11", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", 
 
 
 def libpython() -> tuple:
-    """(soname, absolute path) of the Python library of the interpreter running the build."""
+    """(soname, absolute path) of the Python library the FMUs open in a host without Python.
+
+    The interpreter running the build gives both when it was built with
+    ``--enable-shared``.  A static interpreter (python-build-standalone, some
+    conda builds) has no library to point at: the FMUs then still run in every
+    host that already has a Python (fmpy, libcosimpy), and a C host needs the
+    distribution's ``libpython3.X.so.1.0`` on its loader path.
+    """
     soname = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
     folder = sysconfig.get_config_var("LIBDIR")
-    if not soname or not soname.startswith("libpython") or ".so" not in soname or not folder:
-        raise CosimError(f"{sys.executable}: this Python has no shared libpython (built without "
-                         "--enable-shared); build the FMUs with one that has")
-    path = Path(folder) / soname
-    if not path.is_file():
-        raise CosimError(f"{sys.executable}: its Python library {path} is missing")
-    return soname, str(path)
+    if soname and soname.startswith("libpython") and ".so" in soname and folder:
+        path = Path(folder) / soname
+        if path.is_file():
+            return soname, str(path)
+    standard = f"libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0"
+    return standard, standard
 
 
 def python_requirement() -> str:
