@@ -19,11 +19,20 @@
  *      unloaded (RTLD_NODELETE): pythonfmu finalizes the interpreter in its destructor, which
  *      would pull Python from under the other FMUs of the process.
  *
+ * It also gives each call the status FMI asks for.  pythonfmu turns any Python exception into
+ * fmi2Fatal and releases the instance, so the slaves (cosim/slave.py) never raise for a user's
+ * mistake: they log it with fmi2Error and carry on harmlessly.  This library watches each
+ * instance's log and returns fmi2Error from any call during which the instance logged an error,
+ * so that a bad parameter or a NaN input is an fmi2Error in every host, and the instance can
+ * still be terminated and freed.
+ *
  * cosim.native compiles it with -DLIBPYTHON_SONAME="..." -DLIBPYTHON_PATH="..." -DREAL_LIBRARY="...".
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <pthread.h>
+#include <stdarg.h>
+#include <stdlib.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
@@ -57,8 +66,10 @@ typedef struct {
 /* X(return type, name, parameters, arguments): every function pythonfmu exports; all but the
  * first three take an instance, which exists only once fmi2Instantiate has loaded the library */
 #define FMI2_INSTANCE_FUNCTIONS(X) \
-    X(fmi2Status, fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]), (c, on, n, categories)) \
     X(void, fmi2FreeInstance, (fmi2Component c), (c)) \
+    FMI2_STATUS_FUNCTIONS(X)
+#define FMI2_STATUS_FUNCTIONS(X) \
+    X(fmi2Status, fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]), (c, on, n, categories)) \
     X(fmi2Status, fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime), (c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)) \
     X(fmi2Status, fmi2EnterInitializationMode, (fmi2Component c), (c)) \
     X(fmi2Status, fmi2ExitInitializationMode, (fmi2Component c), (c)) \
@@ -166,6 +177,55 @@ EXPORT const char *fmi2GetVersion(void)
     return loaded() ? real_fmi2GetVersion() : "2.0";
 }
 
+/* One record per instance: the host's callbacks, and whether the instance logged an error
+ * during the current call.  The real library gets a logger that notes errors and forwards. */
+typedef struct Instance {
+    fmi2Component real;
+    fmi2CallbackFunctions host;
+    fmi2CallbackFunctions mine;
+    volatile int error_logged;
+    struct Instance *next;
+} Instance;
+
+static pthread_mutex_t instances_lock = PTHREAD_MUTEX_INITIALIZER;
+static Instance *instances = NULL;
+
+static Instance *find(fmi2Component real)
+{
+    pthread_mutex_lock(&instances_lock);
+    Instance *instance = instances;
+    while (instance != NULL && instance->real != real)
+        instance = instance->next;
+    pthread_mutex_unlock(&instances_lock);
+    return instance;
+}
+
+static void note_and_forward(fmi2ComponentEnvironment environment, fmi2String name, fmi2Status status,
+                             fmi2String category, fmi2String message, ...)
+{
+    Instance *instance = environment;
+    if (status >= FMI2_ERROR)
+        instance->error_logged = 1;
+    if (instance->host.logger == NULL)
+        return;
+    char text[4096];
+    va_list arguments;
+    va_start(arguments, message);
+    vsnprintf(text, sizeof text, message ? message : "", arguments);
+    va_end(arguments);
+    /* the message goes on as the format itself, with '%' doubled: hosts that format it (as FMI
+     * says) and hosts that read it as plain text (fmpy's Python callbacks) both get the words */
+    char escaped[2 * sizeof text];
+    size_t length = 0;
+    for (const char *character = text; *character != '\0'; ++character) {
+        if (*character == '%')
+            escaped[length++] = '%';
+        escaped[length++] = *character;
+    }
+    escaped[length] = '\0';
+    instance->host.logger(instance->host.componentEnvironment, name, status, category, escaped);
+}
+
 EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                                      const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                                      fmi2Boolean loggingOn)
@@ -177,9 +237,51 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
             fprintf(stderr, "%s: %s\n", name ? name : "FMU", load_error);
         return NULL;
     }
-    return real_fmi2Instantiate(name, type, guid, resources, functions, visible, loggingOn);
+    if (functions == NULL)
+        return real_fmi2Instantiate(name, type, guid, resources, functions, visible, loggingOn);
+    Instance *instance = calloc(1, sizeof *instance);
+    if (instance == NULL)
+        return NULL;
+    instance->host = *functions;
+    instance->mine = *functions;
+    instance->mine.logger = note_and_forward;
+    instance->mine.componentEnvironment = instance;
+    instance->real = real_fmi2Instantiate(name, type, guid, resources, &instance->mine, visible, loggingOn);
+    if (instance->real == NULL) {
+        free(instance);
+        return NULL;
+    }
+    pthread_mutex_lock(&instances_lock);
+    instance->next = instances;
+    instances = instance;
+    pthread_mutex_unlock(&instances_lock);
+    return instance->real;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    real_fmi2FreeInstance(c);
+    pthread_mutex_lock(&instances_lock);
+    for (Instance **link = &instances; *link != NULL; link = &(*link)->next) {
+        if ((*link)->real == c) {
+            Instance *instance = *link;
+            *link = instance->next;
+            free(instance);
+            break;
+        }
+    }
+    pthread_mutex_unlock(&instances_lock);
 }
 
 #define FORWARD(type, name, parameters, arguments) \
-    EXPORT type name parameters { return real_##name arguments; }
-FMI2_INSTANCE_FUNCTIONS(FORWARD)
+    EXPORT type name parameters \
+    { \
+        Instance *instance = find(c); \
+        if (instance != NULL) \
+            instance->error_logged = 0; \
+        type status = real_##name arguments; \
+        if (instance != NULL && instance->error_logged && status < FMI2_ERROR) \
+            status = FMI2_ERROR; \
+        return status; \
+    }
+FMI2_STATUS_FUNCTIONS(FORWARD)

@@ -170,6 +170,7 @@ class ModelSlave(Fmi2Slave):
                           for kind in ("Real", "Integer", "Boolean")}
         self.model = None
         self._initializing = False
+        self._error = None  # the message of a failed initialization or step
 
     def make_model(self, parameters: dict):
         raise NotImplementedError
@@ -179,7 +180,7 @@ class ModelSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._initializing = False
-        self._run(self._initialize)
+        self._run(self._initialize, sticky=True)
 
     # FMI 2.0: in initialization mode the outputs and calculated parameters (initial="calculated")
     # follow the parameters and inputs set so far; hosts such as libcosim read them there to pass
@@ -220,11 +221,10 @@ class ModelSlave(Fmi2Slave):
 
     def _update_initial_outputs(self):
         if self._initializing:
-            self._run(self._initialize)
+            self._run(self._initialize, sticky=False)
 
     def do_step(self, current_time, step_size):
-        self._run(self._step, current_time, step_size)
-        return True
+        return self._run(self._step, current_time, step_size, sticky=True)
 
     def _initialize(self):
         self.model = self.make_model(parameter_values(self, self.VARIABLES))
@@ -240,22 +240,33 @@ class ModelSlave(Fmi2Slave):
         for name in self._outputs:
             setattr(self, name, getattr(self.model, name))
 
-    def _run(self, action, *args):
-        # pythonfmu turns any exception into fmi2Fatal with a Python repr;
-        # log the model's own one-line message first so every host shows it.
+    def _run(self, action, *args, sticky: bool) -> bool:
+        # A user's mistake (a ValueError from the model: a bad parameter, a NaN input) is logged
+        # with fmi2Error and the call returns normally. Raising would make pythonfmu answer
+        # fmi2Fatal and release this instance; the FMU's entry library (cosim/fmu_loader.c)
+        # instead returns fmi2Error from every call during which the instance logged an error.
+        # After a failed initialization or step the instance stays failed.
+        if self._error is not None:
+            self.log(f"the instance failed earlier: {self._error}", Fmi2Status.error)
+            return False
         try:
             action(*args)
         except ValueError as error:
+            if sticky:
+                self._error = str(error)
             self.log(str(error), Fmi2Status.error)
-            raise
+            return False
+        return True
 
     def _get_fmu_state(self):
         return {
             "variables": {v.name: getattr(self, v.name) for v in self.VARIABLES},
             "model": None if self.model is None else self.model.get_state(),
+            "error": self._error,
         }
 
     def _set_fmu_state(self, state):
+        self._error = state["error"]
         for name, value in state["variables"].items():
             setattr(self, name, value)
         if state["model"] is None:
