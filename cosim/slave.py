@@ -13,6 +13,7 @@ pythonfmu.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
@@ -159,6 +160,11 @@ class ModelSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # pythonfmu puts the resources folder at the front of sys.path for every instance; in a
+        # long campaign the host's sys.path would grow by one entry per run, so keep one
+        resources = kwargs.get("resources")
+        while resources is not None and sys.path.count(resources) > 1:
+            sys.path.remove(resources)
         declare(self, self.VARIABLES)
         self._outputs = tuple(v.name for v in self.VARIABLES if v.causality == "output")
         self._calculated = tuple(v.name for v in self.VARIABLES if v.causality == "calculatedParameter")
