@@ -74,3 +74,12 @@ def test_ssp_holds_the_ssd_parameter_sets_and_fmus(ssp_path):
     ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
     components = [c.get("name") for c in root.findall("ssd:System/ssd:Elements/ssd:Component", ns)]
     assert sorted(components) == ["controller", "sensor", "table", "vehicle"]
+
+
+def test_readme_lists_every_variable_of_every_fmu():
+    readme = (build.ROOT / "README.md").read_text(encoding="utf-8")
+    for source in build.FMU_SOURCES:
+        cls = build.slave_class(source)
+        assert f"#### `{cls.__name__}`" in readme
+        for variable in cls.VARIABLES:
+            assert f"| `{variable.name}` |" in readme, f"README lacks {cls.__name__}.{variable.name}"
