@@ -22,11 +22,10 @@ import numpy as np
 from . import ssp as ssp_reader
 from .algorithm import GaussSeidel
 from .monolithic import simulate_monolithic
+from .pointing import ARCSEC, rms
 from .recorder import Recorder
 from .simulation import simulate
 from .system import build_system
-
-ARCSEC = np.pi / 648000.0
 
 
 def median_seconds(function: Callable[[], object], repetitions: int) -> Dict[str, object]:
@@ -190,7 +189,7 @@ def accuracy_of_the_default_step(ssp_path, stop_time: float = 500.0, step_size: 
     difference = result.data["vehicle.attitude"] - reference["vehicle.attitude"][::stride]
     return {"step_size": step_size, "reference_step": fine_step,
             "max_attitude_difference_arcsec": float(np.max(np.abs(difference)) / ARCSEC),
-            "rms_attitude_difference_arcsec": float(np.sqrt(np.mean(difference ** 2)) / ARCSEC)}
+            "rms_attitude_difference_arcsec": rms(difference) / ARCSEC}
 
 
 def bench_scaling(ssp_path, repetitions: int, durations=(100.0, 500.0, 1000.0, 5000.0),
