@@ -11,7 +11,7 @@ import numbers
 from typing import Dict, List
 
 from .design import ControllerDesign, Gains, design
-from .errors import InputError
+from fmu_runtime.errors import InputError
 
 _STATE_FLOATS = ("integral", "command", "attach_point_state", "attitude_prior", "innovation")
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 from typing import List, Optional, Sequence, Tuple
 
 from . import linalg as la
-from .errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 from .linalg import Matrix
 
 # Riccati iteration stops when a step changes the solution by no more than

@@ -18,7 +18,7 @@ import cmath
 import math
 from typing import List, Sequence
 
-from .errors import InputError
+from fmu_runtime.errors import InputError
 
 Matrix = List[List[float]]
 

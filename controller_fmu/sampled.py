@@ -11,7 +11,7 @@ import math
 
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign
-from controller_fmu.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 
 # relative tolerance for "this time is a sample instant" (host times are n*h in floating point)
 _CLOCK_TOLERANCE = 1e-9

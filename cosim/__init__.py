@@ -1,1 +1,3 @@
-"""Co-simulation master, FMU builder and experiments for the tethered-satellite pointing testbed."""
+"""Co-simulation master of FMI 2.0 co-simulation FMUs and SSP 1.0 systems, on fmpy."""
+
+__version__ = "0.2.0"

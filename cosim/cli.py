@@ -41,7 +41,8 @@ def _resumed_configuration(arguments) -> None:
 
 
 def run(arguments) -> None:
-    from . import build, pointing, simulation
+    import cosim_build as build
+    from . import pointing, simulation
     from .plots import fine_pointing_figure
 
     if arguments.ssp is None:
@@ -75,15 +76,18 @@ def run(arguments) -> None:
 
 
 def build_command(arguments) -> None:
-    from . import build
+    import cosim_build as build
 
-    build.main()
+    fmus, ssp = build.build_all()
+    for path in fmus + [ssp]:
+        print(path)
 
 
 def campaign_command(arguments) -> None:
     from dataclasses import replace
 
-    from . import build, campaign
+    import cosim_build as build
+    from . import campaign
 
     plan = campaign.load_campaign(arguments.file)
     if arguments.out is not None:

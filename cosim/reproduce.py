@@ -459,7 +459,7 @@ def reproduce(ssp_path=None, seeds: int = DEFAULT_SEEDS, jobs: Optional[int] = N
     """
     from tqdm import tqdm
 
-    from . import build
+    import cosim_build as build
 
     unknown = sorted(set(experiments) - set(EXPERIMENTS))
     if unknown:

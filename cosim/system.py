@@ -18,7 +18,8 @@ from typing import Dict, List, Optional, Sequence
 
 from fmpy import platform, read_model_description, sharedLibraryExtension
 
-from . import build, ssp
+from . import ssp
+from .content_guid import content_guid, is_content_guid_tool
 from .errors import CosimError
 from .slaves import LogRecord, Port, Slave
 from .ssp import ParameterValue, SystemStructure, convert, read_ssv
@@ -202,11 +203,11 @@ def _check_binary(fmu_path: Path, description) -> None:
         names = set(archive.namelist())
         if member not in names:
             raise CosimError(f"{fmu_path.name}: no {platform} binary ({member} is missing)")
-        if description.generationTool == build.GENERATION_TOOL:
+        if is_content_guid_tool(description.generationTool):
             # this project's GUIDs are a hash of the archive's contents: a binary or script
             # swapped after the build, or an edited modelDescription, no longer matches
             files = {name: archive.read(name) for name in names}
-    if description.generationTool == build.GENERATION_TOOL and build.content_guid(files) != description.guid:
+    if is_content_guid_tool(description.generationTool) and content_guid(files) != description.guid:
         raise CosimError(f"{fmu_path.name}: GUID {description.guid} does not match the FMU's binary and "
                          "resources (the archive was changed after it was built)")
 

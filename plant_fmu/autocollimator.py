@@ -38,7 +38,7 @@ range and :math:`y = \pm\theta_r + \sigma n` (saturated) beyond it.
 import math
 from dataclasses import dataclass
 
-from plant_fmu.errors import (
+from fmu_runtime.errors import (
     require_finite,
     require_finite_input,
     require_model_tag,

@@ -21,7 +21,7 @@ value is part of the saved state.
 
 import math
 
-from plant_fmu.errors import ParameterError, require_model_tag, require_seed
+from fmu_runtime.errors import ParameterError, require_model_tag, require_seed
 
 UINT64_MASK = 0xFFFFFFFFFFFFFFFF
 TWO_PI = 2.0 * math.pi

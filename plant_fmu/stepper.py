@@ -34,7 +34,7 @@ held over the step, integrated exactly:
 import math
 from dataclasses import dataclass
 
-from plant_fmu.errors import (
+from fmu_runtime.errors import (
     ParameterError,
     require_finite,
     require_finite_input,

@@ -37,7 +37,7 @@ the disturbance torque held constant over each internal substep.
 import math
 from dataclasses import dataclass
 
-from plant_fmu.errors import (
+from fmu_runtime.errors import (
     ParameterError,
     require_finite,
     require_finite_input,

@@ -1,20 +1,13 @@
 """FMU script of the Autocollimator: the split-detector attitude sensor."""
-from pythonfmu import DefaultExperiment
-
-# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
-from cosim.slave import ModelSlave as Fmi2Slave
-from cosim.slave import boolean_output, parameter, real_input, real_output
+from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import autocollimator
 
 
-class Autocollimator(Fmi2Slave):
-    author = "tethered-pointing project"
+class Autocollimator(ModelSlave):
     description = ("Autocollimator: spot displacement d = 2 q f on a split detector of two phototransistors; "
                    "the normalized difference is linear within +-0.5 deg and saturates beyond; "
                    "white measurement noise of 0.75 arcsec rms from a seeded generator.")
-    version = "1.0"
-    license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
     _defaults = autocollimator.AutocollimatorParameters()
     VARIABLES = (

@@ -1,20 +1,13 @@
 """FMU script of the AirBearingVehicle: the tethered vehicle on the tilted granite table."""
-from pythonfmu import DefaultExperiment
-
-# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
-from cosim.slave import ModelSlave as Fmi2Slave
-from cosim.slave import boolean_output, parameter, real_input, real_output
+from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import vehicle
 
 
-class AirBearingVehicle(Fmi2Slave):
-    author = "tethered-pointing project"
+class AirBearingVehicle(ModelSlave):
     description = ("Air-bearing vehicle on a granite table tilted by beta (microgravity g' = g sin beta), "
                    "tethered to a wall through a 2 m tension-only tether and a linear spring; "
                    "planar rigid body with 3 degrees of freedom, integrated with RK4.")
-    version = "1.0"
-    license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
     _defaults = vehicle.AirBearingVehicleParameters()
     VARIABLES = (

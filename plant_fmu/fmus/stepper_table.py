@@ -1,20 +1,13 @@
 """FMU script of the StepperTable: the positioning table that moves the tether attach point."""
-from pythonfmu import DefaultExperiment
-
-# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
-from cosim.slave import ModelSlave as Fmi2Slave
-from cosim.slave import boolean_output, parameter, real_input, real_output
+from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import stepper
 
 
-class StepperTable(Fmi2Slave):
-    author = "tethered-pointing project"
+class StepperTable(ModelSlave):
     description = ("Stepper-motor positioning table: moves the tether attach point at constant slew speed "
                    "toward the command, in steps of the resolution, within the travel limits; "
                    "optionally the first-order lag tau*dr/dt + r = r_d of the paper's Eq. (2).")
-    version = "1.0"
-    license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
     _defaults = stepper.StepperTableParameters()
     VARIABLES = (

@@ -1,22 +1,15 @@
 """FMU script of the PointingController: LQR with integral action and a Kalman mass-center estimator."""
-from pythonfmu import DefaultExperiment
-
-# pythonfmu's binary finds the slave class by the literal text "class X(Fmi2Slave):"
-from cosim.slave import ModelSlave as Fmi2Slave
-from cosim.slave import calculated_parameter, parameter, real_input, real_output
+from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.variables import calculated_parameter, parameter, real_input, real_output
 from controller_fmu.design import ControllerDesign
 from controller_fmu.sampled import SampledController
 
 
-class PointingController(Fmi2Slave):
-    author = "tethered-pointing project"
+class PointingController(ModelSlave):
     description = ("Sampled attitude controller of Kline-Schoder and Powell: discrete LQR on [q, dq/dt, e, r] "
                    "with integral action, designed from the continuous cost by Van Loan's method, and a "
                    "current Kalman estimator of [q, dq/dt, d] with mass-center estimation. "
                    "Pure Python; the design runs once at initialization.")
-    version = "1.0"
-    license = "MIT"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
 
     _defaults = ControllerDesign()
     VARIABLES = (

@@ -1,0 +1,123 @@
+"""Build the FMUs and the SSP archive, reproducibly.
+
+* the modelDescription comes from each slave's declared ``VARIABLES``;
+* the Python code ships as one private package per FMU;
+* the linux64 binary is the project's own native layer (no pythonfmu binary);
+* the GUID is a UUID derived from the archive's other contents
+  (:mod:`cosim.content_guid`), and every zip entry has a fixed timestamp and
+  mode, so the same sources give the same bytes.
+"""
+from __future__ import annotations
+
+import importlib
+import io
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Tuple
+
+from cosim import __version__
+from cosim.content_guid import GUID_MEMBER, TOOL, digest_guid
+from fmu_runtime.model_slave import ModelSlave
+
+from .model_description import model_description
+from .native import native_library
+from .private_package import package_members
+
+__all__ = ["FMU_SOURCES", "FmuSource", "build_all", "build_fmu", "build_ssp", "slave_class", "write_zip"]
+
+ROOT = Path(__file__).resolve().parent.parent
+FMU_DIR = ROOT / "fmus"
+SSP_DIR = ROOT / "ssp"
+SSP_NAME = "tethered_pointing.ssp"
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+GENERATION_TOOL = f"{TOOL} {__version__}"
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    """Where an FMU's class lives: its dotted module, e.g. ``plant_fmu.fmus.stepper_table``."""
+
+    script: str
+
+    @property
+    def model_package(self) -> str:
+        return self.script.split(".", 1)[0]
+
+
+FMU_SOURCES = (
+    FmuSource("plant_fmu.fmus.stepper_table"),
+    FmuSource("plant_fmu.fmus.air_bearing_vehicle"),
+    FmuSource("plant_fmu.fmus.autocollimator"),
+    FmuSource("controller_fmu.fmus.pointing_controller"),
+)
+
+
+def slave_class(source: FmuSource):
+    """The ModelSlave subclass defined by an FMU module."""
+    module = importlib.import_module(source.script)
+    classes = [c for c in vars(module).values()
+               if isinstance(c, type) and issubclass(c, ModelSlave) and c is not ModelSlave
+               and c.__module__ == module.__name__]
+    if len(classes) != 1:
+        raise RuntimeError(f"{source.script} must define exactly one ModelSlave, found {len(classes)}")
+    return classes[0]
+
+
+def _payload(source: FmuSource, identifier: str) -> dict:
+    """Every archive member except modelDescription.xml and the GUID, by archive name."""
+    files = package_members(identifier, source.script, source.model_package)
+    # the FMUs need nothing beyond the standard library in the host's Python (pythonfmu deploy reads this)
+    files["resources/requirements.txt"] = b"# run-time requirements: the Python standard library only\n"
+    files[f"binaries/linux64/{identifier}.so"] = native_library()
+    readme = Path(importlib.import_module(source.model_package).__file__).with_name("README.md")
+    if readme.exists():
+        files["documentation/README.md"] = readme.read_bytes()
+    return files
+
+
+def write_zip(path: Path, files: dict) -> None:
+    """Write ``files`` (name -> bytes) as a zip with fixed dates, modes and order."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            info.create_system = 3
+            archive.writestr(info, files[name], compresslevel=9)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_bytes(buffer.getvalue())
+    temporary.replace(path)
+
+
+def build_fmu(source: FmuSource, destination: Path = FMU_DIR) -> Path:
+    """Build one FMU into ``destination`` and return its path."""
+    cls = slave_class(source)
+    files = _payload(source, cls.__name__)
+    guid = digest_guid(files, model_description(cls, "", GENERATION_TOOL))
+    files["modelDescription.xml"] = model_description(cls, guid, GENERATION_TOOL)
+    files[GUID_MEMBER] = guid.encode("ascii") + b"\n"
+    path = Path(destination) / f"{cls.__name__}.fmu"
+    write_zip(path, files)
+    return path
+
+
+def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: Path | None = None) -> Path:
+    """Zip SystemStructure.ssd, the .ssv parameter sets and the FMUs into an .ssp."""
+    files = {"SystemStructure.ssd": (ssp_dir / "SystemStructure.ssd").read_bytes()}
+    # parameter sets, and in subfolders the component-level bindings of the SSD
+    for path in sorted(ssp_dir.glob("*.ssv")) + sorted(ssp_dir.glob("*/*.ssv")):
+        files[f"resources/{path.relative_to(ssp_dir).as_posix()}"] = path.read_bytes()
+    for path in fmu_paths:
+        files[f"resources/{Path(path).name}"] = Path(path).read_bytes()
+    destination = Path(destination) if destination else ssp_dir / SSP_NAME
+    write_zip(destination, files)
+    return destination
+
+
+def build_all(fmu_dir: Path = FMU_DIR, ssp_dir: Path = SSP_DIR) -> Tuple[list, Path]:
+    """Build the four FMUs and the SSP; return (fmu paths, ssp path)."""
+    fmus = [build_fmu(source, fmu_dir) for source in FMU_SOURCES]
+    return fmus, build_ssp(fmus, ssp_dir)

@@ -1,0 +1,103 @@
+"""The modelDescription.xml of a slave class, written from its declared ``VARIABLES``.
+
+pythonfmu's own writer leaves out units, display units and ``InitialUnknowns``
+(so ``fmpy.validation`` rejects it) and stamps the build time; this one writes
+what FMI 2.0 asks for and nothing that changes between builds.
+"""
+from __future__ import annotations
+
+from xml.etree import ElementTree as ET
+
+from fmu_runtime.units import UNITS
+from fmu_runtime.variables import Variable
+
+__all__ = ["model_description"]
+
+
+def _format_start(variable: Variable) -> str:
+    if variable.kind == "Boolean":
+        return "true" if variable.start else "false"
+    if variable.kind == "Integer":
+        return str(int(variable.start))
+    return repr(float(variable.start))
+
+
+def model_description(cls, guid: str, generation_tool: str) -> bytes:
+    """The modelDescription.xml of a ModelSlave class."""
+    variables = cls.VARIABLES
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0",
+        "modelName": cls.__name__,
+        "guid": guid,
+        "description": cls.description,
+        "author": cls.author,
+        "version": cls.version,
+        "license": cls.license,
+        "generationTool": generation_tool,
+        "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0",
+    })
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": cls.__name__,
+        "needsExecutionTool": "true",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+    used_units = sorted({v.unit for v in variables if v.unit})
+    unit_definitions = ET.SubElement(root, "UnitDefinitions")
+    for name in used_units:
+        unit = UNITS[name]
+        element = ET.SubElement(unit_definitions, "Unit", {"name": name})
+        ET.SubElement(element, "BaseUnit", {k: str(v) for k, v in unit.exponents})
+        for display, factor in unit.display:
+            ET.SubElement(element, "DisplayUnit", {"name": display, "factor": repr(factor)})
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in cls.log_categories.items():
+        ET.SubElement(categories, "Category", {"name": name, "description": text})
+    experiment = cls.default_experiment
+    ET.SubElement(root, "DefaultExperiment", {
+        "startTime": repr(experiment.start_time),
+        "stopTime": repr(experiment.stop_time),
+        "stepSize": repr(experiment.step_size),
+    })
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for reference, variable in enumerate(variables):
+        attributes = {"name": variable.name, "valueReference": str(reference),
+                      "description": variable.description, "causality": variable.causality,
+                      "variability": variable.variability}
+        if variable.initial and variable.causality != "input":
+            attributes["initial"] = variable.initial
+        element = ET.SubElement(model_variables, "ScalarVariable", attributes)
+        type_attributes = {}
+        if variable.unit:
+            type_attributes["unit"] = variable.unit
+            if variable.display_unit:
+                type_attributes["displayUnit"] = variable.display_unit
+        for bound in ("min", "max"):
+            if getattr(variable, bound) is not None:
+                type_attributes[bound] = repr(float(getattr(variable, bound)))
+        if variable.start is not None:
+            type_attributes["start"] = _format_start(variable)
+        ET.SubElement(element, variable.kind, type_attributes)
+    structure = ET.SubElement(root, "ModelStructure")
+    indices = {v.name: i + 1 for i, v in enumerate(variables)}
+    outputs = [v for v in variables if v.causality == "output"]
+    if outputs:
+        element = ET.SubElement(structure, "Outputs")
+        for variable in outputs:
+            # outputs are computed in doStep only: none changes when an input is set
+            ET.SubElement(element, "Unknown", {"index": str(indices[variable.name]), "dependencies": ""})
+    initial_unknowns = [v for v in variables
+                        if (v.causality == "output" and v.initial in ("approx", "calculated"))
+                        or v.causality == "calculatedParameter"]
+    if initial_unknowns:
+        element = ET.SubElement(structure, "InitialUnknowns")
+        for variable in initial_unknowns:
+            ET.SubElement(element, "Unknown", {"index": str(indices[variable.name])})
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"

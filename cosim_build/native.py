@@ -1,0 +1,66 @@
+"""The FMUs' native layer (``fmu_runtime/fmi2_python.c``), compiled reproducibly at build time.
+
+The library is compiled rather than committed: one C file, built with fixed
+flags in a folder of fixed name, so the same source, compiler and interpreter
+give the same bytes (the linker's build id is a hash of the content).  It uses
+only Python's stable ABI and links no libpython, so one build runs under any
+CPython 3.9 or newer.  It records the building interpreter's minor version and
+library path only as the first and the last place to look for a Python in a
+host that has none (see the C file's header).
+"""
+from __future__ import annotations
+
+import functools
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+import fmu_runtime
+
+__all__ = ["COMPILER", "FLAGS", "SOURCE", "NativeBuildError", "native_library"]
+
+SOURCE = Path(fmu_runtime.__file__).with_name("fmi2_python.c")
+COMPILER = "gcc"
+# no debug information, no paths, no timestamps: the output depends on the source and flags only
+FLAGS = ("-std=gnu11", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
+         "-Wl,--build-id=sha1", "-Wl,--hash-style=gnu", "-Wl,-z,defs")
+LIBRARIES = ("-ldl", "-lpthread", "-lm")
+
+
+class NativeBuildError(RuntimeError):
+    """The native layer could not be compiled (no compiler, or the compiler failed)."""
+
+
+def build_libpython() -> str:
+    """The building interpreter's shared library, or '' when it is a static build."""
+    soname = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
+    folder = sysconfig.get_config_var("LIBDIR")
+    if soname.startswith("libpython") and ".so" in soname and folder and (Path(folder) / soname).is_file():
+        return str(Path(folder) / soname)
+    return ""
+
+
+@functools.lru_cache(maxsize=None)
+def _compile(source: bytes, libpython: str, minor: int) -> bytes:
+    compiler = shutil.which(COMPILER)
+    if compiler is None:
+        raise NativeBuildError(f"{SOURCE.name}: building the FMUs' linux64 binary needs a C compiler "
+                               f"('{COMPILER}' is not on PATH; on Debian/Ubuntu: apt-get install gcc)")
+    with tempfile.TemporaryDirectory(prefix="cosim_native_") as folder:
+        # fixed file names, compiled from inside the folder: no temporary path reaches the output
+        Path(folder, SOURCE.name).write_bytes(source)
+        defines = [f'-DBUILD_LIBPYTHON="{libpython}"', f"-DBUILD_PYTHON_MINOR={minor}"]
+        command = [compiler, *FLAGS, *defines, SOURCE.name, "-o", "fmi2_python.so", *LIBRARIES]
+        completed = subprocess.run(command, cwd=folder, capture_output=True, text=True)
+        if completed.returncode != 0:
+            message = (completed.stderr.strip().splitlines() or ["no message"])[0]
+            raise NativeBuildError(f"{SOURCE.name}: {COMPILER} failed ({message})")
+        return Path(folder, "fmi2_python.so").read_bytes()
+
+
+def native_library() -> bytes:
+    """The compiled linux64 native layer (compiled once per process)."""
+    return _compile(SOURCE.read_bytes(), build_libpython(), sys.version_info.minor)

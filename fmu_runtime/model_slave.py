@@ -1,0 +1,184 @@
+"""The slave base of this project's FMUs: a pythonfmu ``Fmi2Slave`` that wraps one plain-Python model.
+
+The native layer (``fmi2_python.c``) drives a slave through this protocol; it
+checks every FMI call against the FMI 2.0 state machine and the declared
+variables first, so the methods below see only calls that are allowed, with
+finite values of the right type:
+
+=====================================  ==========================================================
+fmi2Instantiate                        the private package's ``create`` (:mod:`.instantiation`)
+fmi2SetupExperiment                    ``setup_experiment(start, stop or False, tolerance or False)``
+fmi2Enter/ExitInitializationMode       ``enter_initialization_mode()``, ``exit_initialization_mode()``
+fmi2GetXXX in initialization mode      ``refresh_initial_values()``, then the attributes
+fmi2GetXXX, fmi2SetXXX                 the attributes named in ``fmi_variables`` (value reference = row)
+fmi2DoStep                             ``do_step(time, step_size)``
+fmi2Terminate                          ``terminate()``
+fmi2Get/SetFMUstate                    ``get_fmu_state()``, ``set_fmu_state(state)``
+fmi2(De)SerializeFMUstate              ``state_to_bytes(state)``, ``state_from_bytes(bytes)``
+=====================================  ==========================================================
+
+A method refuses by raising: a ``ValueError`` (the model's own errors,
+:mod:`fmu_runtime.errors`) is fmi2Error with its message; anything else is
+fmi2Error with the exception's type and message.  Messages put on pythonfmu's
+``log_queue`` reach the host's logger after each call.
+"""
+from __future__ import annotations
+
+import json
+from typing import Tuple
+
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+
+from .variables import Variable, native_table
+
+__all__ = ["ModelSlave"]
+
+_PYTHONFMU_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+_CAUSALITY = {c.name: c for c in Fmi2Causality}
+_VARIABILITY = {v.name: v for v in Fmi2Variability}
+_INITIAL = {i.name: i for i in Fmi2Initial}
+_ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
+_TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,)}
+STATE_FORMAT = 1
+
+
+class ModelSlave(Fmi2Slave):
+    """A pythonfmu slave that wraps one plain-Python model object.
+
+    Subclasses set ``VARIABLES`` (their interface), ``INPUTS`` (the names
+    passed to ``model.step`` after time and step size) and implement
+    :meth:`make_model` (parameters by name -> model); the model has a
+    ``step(time, step_size, *inputs)`` method, one attribute per output and
+    calculated parameter, and ``get_state``/``set_state``.  The slave copies
+    inputs in, calls the model and copies outputs out; nothing else.
+
+    The FMU state holds the variables *and* the model's own complete state
+    (estimator, integrator, stepper motion, noise generator), so that
+    ``fmi2GetFMUstate``/``fmi2SetFMUstate`` and their serialized form restore a
+    run bit for bit.
+    """
+
+    # the header of every FMU of this project; a model identifier is the class name
+    author = "tethered-pointing project"
+    version = "1.0"
+    license = "MIT"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=500.0, step_size=0.05)
+
+    VARIABLES: Tuple[Variable, ...] = ()
+    INPUTS: Tuple[str, ...] = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.fmi_variables = native_table(cls.VARIABLES)
+        cls._outputs = tuple(v.name for v in cls.VARIABLES if v.causality == "output")
+        cls._calculated = tuple(v.name for v in cls.VARIABLES if v.causality == "calculatedParameter")
+        cls._parameters = tuple(v.name for v in cls.VARIABLES if v.causality == "parameter")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        # attributes first (their start values), then pythonfmu's registration: value references
+        # are the positions in VARIABLES, which is what the builder writes into the modelDescription
+        for variable in self.VARIABLES:
+            start = variable.start if variable.start is not None else _ZERO[variable.kind]
+            setattr(self, variable.name, start)
+            self.register_variable(_PYTHONFMU_TYPES[variable.kind](
+                variable.name,
+                causality=_CAUSALITY[variable.causality],
+                variability=_VARIABILITY[variable.variability],
+                initial=_INITIAL[variable.initial] if variable.initial else None,
+                description=variable.description,
+            ))
+        self.model = None
+        self._initializing = False
+
+    def make_model(self, parameters: dict):
+        raise NotImplementedError
+
+    def parameter_values(self) -> dict:
+        """The current values of the slave's parameters, by name."""
+        return {name: getattr(self, name) for name in self._parameters}
+
+    def enter_initialization_mode(self):
+        self._initializing = True
+
+    def exit_initialization_mode(self):
+        self._initialize()
+        self._initializing = False
+
+    def refresh_initial_values(self):
+        # FMI 2.0: in initialization mode the outputs and calculated parameters follow the
+        # parameters and inputs set so far; hosts such as libcosim read them there
+        self._initialize()
+
+    def _initialize(self):
+        self.model = self.make_model(self.parameter_values())
+        self._copy_outputs()
+        for name in self._calculated:
+            setattr(self, name, getattr(self.model, name))
+
+    def do_step(self, current_time, step_size):
+        self.model.step(current_time, step_size, *[getattr(self, name) for name in self.INPUTS])
+        self._copy_outputs()
+        return True
+
+    def _copy_outputs(self):
+        model = self.model
+        for name in self._outputs:
+            setattr(self, name, getattr(model, name))
+
+    # FMU state: a plain dict, serialized as JSON that names its FMU (never pickle: the bytes
+    # may come from anywhere, and unpickling runs code)
+
+    def get_fmu_state(self) -> dict:
+        return {
+            "variables": {v.name: getattr(self, v.name) for v in self.VARIABLES},
+            "model": None if self.model is None else self.model.get_state(),
+            "initializing": self._initializing,
+        }
+
+    def set_fmu_state(self, state: dict) -> None:
+        self._check_state(state)
+        variables = state["variables"]
+        # rebuild the model from the state's own parameters before anything changes, so a state
+        # the model refuses leaves the instance as it was
+        model = None
+        if state["model"] is not None:
+            model = self.make_model({name: variables[name] for name in self._parameters})
+            model.set_state(state["model"])
+        for name, value in variables.items():
+            setattr(self, name, value)
+        self.model = model
+        self._initializing = bool(state["initializing"])
+
+    def state_to_bytes(self, state: dict) -> bytes:
+        document = {"fmu": type(self).__name__, "format": STATE_FORMAT, "state": state}
+        return json.dumps(document, separators=(",", ":")).encode("utf-8")
+
+    def state_from_bytes(self, data: bytes) -> dict:
+        try:
+            document = json.loads(bytes(data).decode("utf-8"))
+        except (UnicodeDecodeError, ValueError):
+            raise ValueError("the serialized FMU state is not this runtime's JSON") from None
+        if not isinstance(document, dict) or document.get("fmu") != type(self).__name__:
+            found = document.get("fmu") if isinstance(document, dict) else type(document).__name__
+            raise ValueError(f"the serialized FMU state belongs to {found!r}, not {type(self).__name__}")
+        if document.get("format") != STATE_FORMAT:
+            raise ValueError(f"the serialized FMU state has format {document.get('format')!r}, "
+                             f"this runtime reads format {STATE_FORMAT}")
+        state = document.get("state")
+        self._check_state(state)
+        return state
+
+    def _check_state(self, state) -> None:
+        if not isinstance(state, dict) or set(state) != {"variables", "model", "initializing"}:
+            raise ValueError("the FMU state does not have the variables, model and initializing fields")
+        variables = state["variables"]
+        names = {v.name for v in self.VARIABLES}
+        if not isinstance(variables, dict) or set(variables) != names:
+            raise ValueError(f"the FMU state's variables are not those of {type(self).__name__}")
+        for variable in self.VARIABLES:
+            value = variables[variable.name]
+            if not isinstance(value, _TYPES[variable.kind]) or (variable.kind != "Boolean" and isinstance(value, bool)):
+                raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a {variable.kind}")
+        if state["model"] is not None and not isinstance(state["model"], dict):
+            raise ValueError("the FMU state's model part is not a mapping")

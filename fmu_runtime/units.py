@@ -1,0 +1,50 @@
+"""SI units of the FMU variables as FMI 2.0 unit definitions, with the display units people read."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Tuple
+
+__all__ = ["ARCSEC", "DISPLAY_UNIT", "UNITS", "UnitDefinition"]
+
+#: One arcsecond in radians; values are SI inside, arcsec only where a person reads them.
+ARCSEC = math.pi / 648000.0
+
+
+@dataclass(frozen=True)
+class UnitDefinition:
+    """An SI unit as FMI 2.0 ``BaseUnit`` exponents, with its display units.
+
+    ``display`` holds ``(name, factor)`` pairs: value_display = factor * value.
+    """
+
+    name: str
+    exponents: Tuple[Tuple[str, int], ...]
+    display: Tuple[Tuple[str, float], ...] = ()
+
+
+UNITS = {u.name: u for u in (
+    UnitDefinition("rad", (("rad", 1),), (("arcsec", 1.0 / ARCSEC), ("deg", 180.0 / math.pi))),
+    UnitDefinition("rad/s", (("rad", 1), ("s", -1)), (("arcsec/s", 1.0 / ARCSEC),)),
+    UnitDefinition("rad.s", (("rad", 1), ("s", 1)), (("arcsec.s", 1.0 / ARCSEC),)),
+    UnitDefinition("m", (("m", 1),), (("mm", 1000.0), ("in", 1.0 / 0.0254))),
+    UnitDefinition("m/s", (("m", 1), ("s", -1)), (("mm/s", 1000.0),)),
+    UnitDefinition("m/s2", (("m", 1), ("s", -2))),
+    UnitDefinition("s", (("s", 1),)),
+    UnitDefinition("kg", (("kg", 1),)),
+    UnitDefinition("kg.m2", (("kg", 1), ("m", 2))),
+    UnitDefinition("N", (("kg", 1), ("m", 1), ("s", -2))),
+    UnitDefinition("N.m", (("kg", 1), ("m", 2), ("s", -2))),
+    UnitDefinition("N/m", (("kg", 1), ("s", -2))),
+    UnitDefinition("N.s/m", (("kg", 1), ("s", -1))),
+    UnitDefinition("N.m.s/rad", (("kg", 1), ("m", 2), ("s", -1), ("rad", -1))),
+    UnitDefinition("N2.m2.s", (("kg", 2), ("m", 4), ("s", -3))),
+    UnitDefinition("1/(m.s2)", (("m", -1), ("s", -2))),
+    UnitDefinition("m/rad", (("m", 1), ("rad", -1))),
+    UnitDefinition("m.s/rad", (("m", 1), ("s", 1), ("rad", -1))),
+    UnitDefinition("m/(rad.s)", (("m", 1), ("rad", -1), ("s", -1))),
+    UnitDefinition("1/s", (("s", -1),)),
+)}
+
+#: The display unit a person reads for each SI unit (the SSD and the CLI use it too).
+DISPLAY_UNIT = {"rad": "arcsec", "rad/s": "arcsec/s", "rad.s": "arcsec.s", "m": "mm", "m/s": "mm/s"}
