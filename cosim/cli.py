@@ -6,9 +6,10 @@ status 2; results already written stay in place.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
+
+from cosim_build.native import NativeBuildError
 
 from .errors import CosimError
 
@@ -128,7 +129,8 @@ def reproduce_command(arguments) -> None:
 
 
 def bench_command(arguments) -> None:
-    from . import bench, build
+    import cosim_build as build
+    from . import bench
 
     ssp_path = Path(arguments.ssp) if arguments.ssp else build.build_all()[1]
     bench.run_benchmark(ssp_path, Path(arguments.out), repetitions=arguments.repetitions, quick=arguments.quick,
@@ -202,6 +204,9 @@ def main(argv=None) -> int:
     except CosimError as error:
         print(f"cosim: error: {error}", file=sys.stderr)
         return 2
+    except NativeBuildError as error:
+        print(f"cosim: error: {error}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
@@ -209,19 +214,8 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """The console script: :func:`main`, then leave without tearing down the FMUs' native state.
-
-    pythonfmu's shared library is not safe to finalize with the interpreter (a process that
-    loaded it has, rarely, aborted at exit after its work was done); results are written and
-    flushed by then, so the process ends with ``os._exit`` and the status of :func:`main`.
-    """
-    from .system import remove_extracted
-
-    status = main()
-    remove_extracted()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)
+    """The console script."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":

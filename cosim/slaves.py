@@ -184,14 +184,11 @@ class Slave:
         self.get_outputs()
 
     def terminate(self) -> None:
-        # after an error or a fatal status the instance may only be freed, and pythonfmu has
-        # already released its Python object: calling into it again would crash the host
-        if self.failed:
-            return
+        # FMI 2.0: after an error the instance may still be terminated and freed; after
+        # fmi2Fatal only freed. The library stays loaded: the system's extraction folder owns it.
         try:
-            self.fmu.terminate()
+            if not self.failed:
+                self.fmu.terminate()
         finally:
-            # free the instance but keep the shared library loaded: unloading pythonfmu's library
-            # (it owns a C++ thread and static Python state) at run time corrupted the heap at exit
             self.fmu.fmi2FreeInstance(self.fmu.component)
 

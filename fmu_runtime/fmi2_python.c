@@ -481,13 +481,14 @@ static int drain_log(Instance *instance)
  * exception, hands a KeyboardInterrupt back to the host; with the GIL. */
 static fmi2Status outcome(Instance *instance, PyObject *result, const char *what)
 {
+    PyObject *type = NULL, *value = NULL, *traceback = NULL;
+    if (result == NULL) /* taken first: the log is read through the C API, which needs no pending exception */
+        py.PyErr_Fetch(&type, &value, &traceback);
     int logged_error = drain_log(instance);
     if (result != NULL) {
         py.Py_DecRef(result);
         return logged_error ? fmi2Error : fmi2OK;
     }
-    PyObject *type = NULL, *value = NULL, *traceback = NULL;
-    py.PyErr_Fetch(&type, &value, &traceback);
     py.PyErr_NormalizeException(&type, &value, &traceback);
     char message[2048] = "", kind[128] = "";
     if (type != NULL && py.PyErr_GivenExceptionMatches(type, *py.KeyboardInterrupt)) {
@@ -502,8 +503,12 @@ static fmi2Status outcome(Instance *instance, PyObject *result, const char *what
             text_of(name, kind, sizeof kind);
             if (name) py.Py_DecRef(name);
         }
-        /* a ValueError is the model refusing a value: its message is the whole story */
-        snprintf(message, sizeof message, "%s: %s%s%s", what, kind, *kind ? ": " : "", text);
+        /* a ValueError is the model refusing a value: its message is the whole story (the host
+         * knows which call it made); anything else is a fault, named with the call and its type */
+        if (expected)
+            snprintf(message, sizeof message, "%s", text);
+        else
+            snprintf(message, sizeof message, "%s: %s: %s", what, kind, text);
     }
     if (type) py.Py_DecRef(type);
     if (value) py.Py_DecRef(value);

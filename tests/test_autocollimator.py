@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from plant_fmu.autocollimator import ARCSEC, DEGREE, Autocollimator, AutocollimatorParameters
-from plant_fmu.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 
 DEFAULTS = AutocollimatorParameters()
 NOISELESS = replace(DEFAULTS, noise_rms=0.0)

@@ -6,8 +6,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from cosim import build
-from cosim.slave import UNITS
+import cosim_build.builder as build
+from fmu_runtime.units import UNITS
 
 IDENTIFIERS = ("StepperTable", "AirBearingVehicle", "Autocollimator", "PointingController")
 

@@ -8,7 +8,7 @@ import scipy.linalg
 
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign, design
-from controller_fmu.errors import InputError
+from fmu_runtime.errors import InputError
 
 ARCSEC = math.pi / 648000.0
 INITIAL_ATTITUDE = 80.0 * ARCSEC

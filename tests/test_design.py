@@ -27,7 +27,7 @@ from controller_fmu.design import (
     kalman_gain,
     solve_dare,
 )
-from controller_fmu.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 
 NOMINAL = ControllerDesign()
 A = 1.0 / 15.0

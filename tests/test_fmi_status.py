@@ -1,8 +1,9 @@
 """A user's mistake is fmi2Error at the FMI level, in every FMU, and the instance stays usable to free.
 
-pythonfmu answers any Python exception with fmi2Fatal and releases the instance; the slaves log
-the mistake with fmi2Error instead and the FMUs' entry library returns fmi2Error for that call.
+The native layer (fmu_runtime/fmi2_python.c) returns fmi2Error for a model's ValueError and for a
+value it refuses before the model sees it; the instance can still be terminated and freed.
 """
+import ctypes
 import math
 
 import pytest
@@ -40,12 +41,14 @@ def test_a_bad_parameter_is_fmi2_error_and_the_instance_can_be_freed(fmu_paths, 
 
 
 @pytest.mark.parametrize("identifier, _, input_name", CASES)
-def test_a_nan_input_is_fmi2_error(fmu_paths, tmp_path, identifier, _, input_name):
+def test_a_nan_input_is_fmi2_error_where_it_is_set_and_the_instance_goes_on(fmu_paths, tmp_path, identifier, _,
+                                                                           input_name):
     fmu, references = _instance(fmu_paths[identifier], tmp_path, "nan_input")
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     assert fmu.dll.fmi2DoStep(fmu.component, 0.0, 0.5, 1) == 0
-    fmu.setReal([references[input_name]], [math.nan])
-    assert fmu.dll.fmi2DoStep(fmu.component, 0.5, 0.5, 1) == ERROR
+    values = (ctypes.c_double * 1)(math.nan)
+    assert fmu.dll.fmi2SetReal(fmu.component, (ctypes.c_uint * 1)(references[input_name]), 1, values) == ERROR
+    assert fmu.dll.fmi2DoStep(fmu.component, 0.5, 0.5, 1) == 0  # the value was refused, nothing changed
     assert fmu.dll.fmi2Terminate(fmu.component) == 0
     fmu.dll.fmi2FreeInstance(fmu.component)

@@ -14,7 +14,8 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from cosim import build, ssp
+import cosim_build.builder as build
+from cosim import ssp
 from cosim.errors import CosimError
 from cosim.system import stepping_order
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controller_fmu import linalg as la
-from controller_fmu.errors import InputError
+from fmu_runtime.errors import InputError
 
 A_NOMINAL = 1.0 / 15.0
 TAU_NOMINAL = 0.2

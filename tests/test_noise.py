@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from plant_fmu.errors import ParameterError
+from fmu_runtime.errors import ParameterError
 from plant_fmu.noise import GaussianNoise, splitmix64
 
 

@@ -14,11 +14,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from controller_fmu.design import ControllerDesign
-from controller_fmu.errors import InputError as ControllerInputError
-from controller_fmu.errors import ParameterError as ControllerParameterError
+from fmu_runtime.errors import InputError as ControllerInputError
+from fmu_runtime.errors import ParameterError as ControllerParameterError
 from controller_fmu.sampled import OUTPUTS, SampledController
 from plant_fmu.autocollimator import Autocollimator, AutocollimatorParameters
-from plant_fmu.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 from plant_fmu.stepper import StepperTable, StepperTableParameters
 from plant_fmu.vehicle import AirBearingVehicle, AirBearingVehicleParameters
 

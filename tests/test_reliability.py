@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-from cosim import build, checkpoint, cli
+from cosim.content_guid import GUID_MEMBER, content_guid
+from cosim import checkpoint, cli
 from cosim.errors import CosimError
 from cosim.recorder import partial_path, read_csv
 from cosim.simulation import simulate
@@ -52,9 +53,10 @@ def _fmu_with(data: bytes, edit=None, drop=(), keep_guid=False) -> bytes:
     if edit is not None:
         members["modelDescription.xml"] = edit(members["modelDescription.xml"].decode()).encode()
     if not keep_guid:
-        guid = build.content_guid(members)
+        guid = content_guid(members)
         members["modelDescription.xml"] = re.sub(rb'\bguid="[^"]*"', f'guid="{guid}"'.encode(),
                                                  members["modelDescription.xml"], count=1)
+        members[GUID_MEMBER] = guid.encode() + b"\n"
     buffer = io.BytesIO()
     _write_zip(buffer, members)
     return buffer.getvalue()
@@ -224,7 +226,8 @@ def test_a_bad_fmu_is_refused_in_one_line(ssp_path, tmp_path, capsys, case):
     if case == "binary swapped":
         def edit(data):  # a resource changed after the build: the content GUID no longer matches
             members = _members(io.BytesIO(data))
-            members["resources/plant_fmu/noise.py"] += b"\n# changed\n"
+            noise = next(name for name in members if name.endswith("/plant_fmu/noise.py"))
+            members[noise] += b"\n# changed\n"
             buffer = io.BytesIO()
             _write_zip(buffer, members)
             return buffer.getvalue()
@@ -271,10 +274,10 @@ def _slave(fmu_path, tmp_path, name="unit"):
 
 
 @pytest.mark.parametrize("fmu, parameter, value, message", [
-    ("AirBearingVehicle", "mass", float("nan"), "mass must be positive and finite, got nan kg"),
+    ("AirBearingVehicle", "mass", -5.0, "mass must be positive and finite, got -5.0 kg"),
     ("AirBearingVehicle", "spring_stiffness", -1.0, "spring_stiffness must be positive"),
     ("StepperTable", "resolution", 0.0, "resolution must be positive"),
-    ("Autocollimator", "noise_rms", float("inf"), "noise_rms must be non-negative and finite"),
+    ("Autocollimator", "noise_rms", -1.0, "noise_rms must be non-negative and finite"),
     ("PointingController", "sample_period", -0.5, "sample_period"),
 ])
 def test_the_fmu_itself_refuses_a_bad_parameter_in_initialization(fmu_paths, tmp_path, fmu, parameter, value,
@@ -286,26 +289,37 @@ def test_the_fmu_itself_refuses_a_bad_parameter_in_initialization(fmu_paths, tmp
         slave.initialize(0.0, 1.0)
     assert "exitInitializationMode failed" in str(raised.value)
     statuses = [record.status for record in slave._log]
-    assert "ERROR" in statuses  # the FMU's own message, logged with fmi2Error before pythonfmu's fatal
+    assert "ERROR" in statuses and "FATAL" not in statuses  # the FMU's own message, with fmi2Error
     slave.terminate()
 
 
-# run time
+@pytest.mark.parametrize("fmu, parameter", [("AirBearingVehicle", "mass"), ("Autocollimator", "noise_rms")])
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_the_fmu_refuses_a_parameter_that_is_not_finite_when_it_is_set(fmu_paths, tmp_path, fmu, parameter, value):
+    slave = _slave(fmu_paths[fmu], tmp_path)
+    with pytest.raises(CosimError, match=rf"fmi2SetReal: {parameter} = {value} is not a finite number"):
+        slave.set_start_value(parameter, value)
+    slave.initialize(0.0, 1.0)  # nothing changed: the instance goes on with its start value
+    slave.terminate()
 
 
 @pytest.mark.parametrize("fmu, value", [(f, v) for f in ("AirBearingVehicle", "StepperTable", "Autocollimator",
                                                           "PointingController")
                                         for v in (float("nan"), float("inf"))])
-def test_a_nan_or_infinite_input_stops_the_fmu_with_its_message(fmu_paths, tmp_path, fmu, value):
+def test_a_nan_or_infinite_input_is_refused_where_it_is_set_and_changes_nothing(fmu_paths, tmp_path, fmu, value):
     slave = _slave(fmu_paths[fmu], tmp_path)
     slave.initialize(0.0, 10.0)
     slave.do_step(0.0, 0.05)  # a sample for the controller: the NaN arrives between samples
+    slave.get_outputs()
+    before = list(slave.outputs.values["Real"])
     slave.inputs.values["Real"][0] = value
-    slave.set_inputs()
-    with pytest.raises(CosimError, match=r"doStep failed at t = 0.05 s: \w+ must be finite, got (nan|inf)"):
-        slave.do_step(0.05, 0.05)
+    with pytest.raises(CosimError, match=rf"fmi2SetReal failed at t = 0.0 s: fmi2SetReal: \w+ = {value} is not a "
+                                         "finite number"):
+        slave.set_inputs()
     assert slave.failed
-    slave.terminate()  # must not call into the dead instance
+    slave.get_outputs()
+    assert list(slave.outputs.values["Real"]) == before
+    slave.terminate()
 
 
 def test_slack_tether_range_and_travel_limit_are_reported_as_events_and_the_run_goes_on(ssp_path, tmp_path,

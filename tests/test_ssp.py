@@ -6,7 +6,8 @@ import fmpy
 import pytest
 from lxml import etree
 
-from cosim import build, ssp
+import cosim_build.builder as build
+from cosim import ssp
 from cosim.errors import CosimError
 from cosim.system import stepping_order
 

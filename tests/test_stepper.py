@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from plant_fmu.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 from plant_fmu.stepper import (
     INCH,
     StepperTable,

@@ -15,7 +15,7 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from plant_fmu.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError, ParameterError
 from plant_fmu.vehicle import (
     ARCSEC,
     AirBearingVehicle,
