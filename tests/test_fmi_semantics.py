@@ -1,0 +1,173 @@
+"""FMI 2.0 status semantics of the native layer, whatever loggingOn is: each misuse is fmi2Error and changes nothing.
+
+Driven through fmpy's raw ctypes functions, with the FMUs' logging off (fmpy's and
+fmusim's default) and on; tests/test_c_host.py runs the same sequences from C.
+"""
+import ctypes
+import math
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+OK, ERROR = 0, 3
+
+
+class Instance:
+    """An FMU instance with its log, called through the raw FMI functions."""
+
+    def __init__(self, fmu_path, folder, logging_on, guid=None):
+        self.description = read_model_description(str(fmu_path))
+        self.fmu = FMU2Slave(guid=guid or self.description.guid, unzipDirectory=extract(str(fmu_path), str(folder)),
+                             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName="unit")
+        self.log = []
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda env, name, status, category, message: self.log.append((status, message.decode())))
+        self._callbacks = callbacks
+        self.fmu.instantiate(loggingOn=logging_on, callbacks=callbacks)
+        self.dll, self.c = self.fmu.dll, self.fmu.component
+        self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
+
+    def set_real(self, name_or_vr, value):
+        vr = self.refs[name_or_vr] if isinstance(name_or_vr, str) else name_or_vr
+        return self.dll.fmi2SetReal(self.c, (ctypes.c_uint * 1)(vr), 1, (ctypes.c_double * 1)(value))
+
+    def get_real(self, name):
+        value = (ctypes.c_double * 1)()
+        assert self.dll.fmi2GetReal(self.c, (ctypes.c_uint * 1)(self.refs[name]), 1, value) == OK
+        return value[0]
+
+    def initialize(self):
+        assert self.dll.fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 0, 0.0) == OK
+        assert self.dll.fmi2EnterInitializationMode(self.c) == OK
+        return self.dll.fmi2ExitInitializationMode(self.c)
+
+    def step(self, time, size=0.05):
+        return self.dll.fmi2DoStep(self.c, time, size, 1)
+
+    def errors(self):
+        return [message for status, message in self.log if status >= ERROR]
+
+    def free(self):
+        self.dll.fmi2FreeInstance(self.c)
+
+
+@pytest.fixture(params=[False, True], ids=["logging off", "logging on"])
+def logging_on(request):
+    return request.param
+
+
+@pytest.fixture
+def vehicle(fmu_paths, tmp_path, logging_on):
+    instance = Instance(fmu_paths["AirBearingVehicle"], tmp_path / "vehicle", logging_on)
+    yield instance
+    instance.free()
+
+
+def test_a_refused_parameter_is_fmi2_error_from_exit_initialization_mode(vehicle):
+    assert vehicle.set_real("mass", -5.0) == OK
+    assert vehicle.initialize() == ERROR
+    assert vehicle.errors() == ["mass must be positive and finite, got -5.0 kg"]
+    assert vehicle.step(0.0) == ERROR  # a failed instance refuses to step
+    assert vehicle.dll.fmi2Terminate(vehicle.c) == OK
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_a_value_that_is_not_finite_is_refused_where_it_is_set(vehicle, value):
+    assert vehicle.initialize() == OK
+    assert vehicle.set_real("attach_point", value) == ERROR
+    assert "attach_point" in vehicle.errors()[0] and "not a finite number" in vehicle.errors()[0]
+    assert vehicle.step(0.0) == OK and math.isfinite(vehicle.get_real("attitude"))
+
+
+def test_a_wrong_guid_is_refused_by_instantiate_with_its_reason(fmu_paths, tmp_path, logging_on):
+    own = read_model_description(str(fmu_paths["StepperTable"])).guid
+    instance = Instance.__new__(Instance)
+    with pytest.raises(Exception, match="instantiate"):
+        Instance.__init__(instance, fmu_paths["StepperTable"], tmp_path / "table", logging_on, guid="{wrong}")
+    assert instance.errors() == [f"the GUID {{wrong}} is not this FMU's {own}: the host read another "
+                                 "modelDescription"]
+
+
+def test_a_fixed_parameter_set_after_initialization_is_refused_and_nothing_changes(vehicle):
+    assert vehicle.initialize() == OK
+    assert vehicle.set_real("mass", 99.0) == ERROR
+    assert "mass is a fixed parameter and cannot change after initialization" in vehicle.errors()[0]
+    assert vehicle.get_real("mass") != 99.0
+    assert vehicle.step(0.0) == OK
+
+
+@pytest.mark.parametrize("target", ["attitude", 10_000], ids=["an output", "an unknown value reference"])
+def test_setting_what_cannot_be_set_is_fmi2_error_and_the_instance_goes_on(vehicle, target):
+    assert vehicle.initialize() == OK
+    before = vehicle.get_real("attitude")
+    assert vehicle.set_real(target, 1.0) == ERROR
+    assert vehicle.get_real("attitude") == before
+    assert vehicle.step(0.0) == OK and vehicle.step(0.05) == OK
+
+
+@pytest.mark.parametrize("point", [0.05, -0.05, 1.0], ids=["a gap", "backwards", "far ahead"])
+def test_a_communication_point_that_is_not_the_current_time_is_refused(vehicle, point):
+    assert vehicle.initialize() == OK
+    assert vehicle.step(point) == ERROR
+    assert "is not the instance's time" in vehicle.errors()[0]
+
+
+def test_calls_out_of_the_state_machine_are_refused(vehicle):
+    assert vehicle.step(0.0) == ERROR  # not initialized
+    assert vehicle.dll.fmi2ExitInitializationMode(vehicle.c) == ERROR
+    assert vehicle.initialize() == OK
+    assert vehicle.dll.fmi2EnterInitializationMode(vehicle.c) == ERROR
+    assert vehicle.dll.fmi2Terminate(vehicle.c) == OK
+    assert vehicle.step(0.0) == ERROR
+    assert len(vehicle.errors()) == 4
+
+
+def test_malformed_state_bytes_are_fmi2_error_any_number_of_times(vehicle):
+    assert vehicle.initialize() == OK
+    state = ctypes.c_void_p()
+    for attempt in range(50):
+        data = bytes([attempt % 256]) * (attempt * 7) if attempt % 3 else b"FMUSTAT1" + b"\0" * 16 + b"{}" * attempt
+        buffer = (ctypes.c_char * max(len(data), 1)).from_buffer_copy(data or b"\0")
+        assert vehicle.dll.fmi2DeSerializeFMUstate(vehicle.c, buffer, len(data), ctypes.byref(state)) == ERROR
+    assert vehicle.step(0.0) == OK
+
+
+def test_a_state_of_another_fmu_is_refused(fmu_paths, tmp_path, vehicle):
+    table = Instance(fmu_paths["StepperTable"], tmp_path / "table", False)
+    assert table.initialize() == OK
+    serialized = table.fmu.serializeFMUstate(table.fmu.getFMUstate())
+    assert vehicle.initialize() == OK
+    state = ctypes.c_void_p()
+    buffer = (ctypes.c_char * len(serialized)).from_buffer_copy(bytes(serialized))
+    assert vehicle.dll.fmi2DeSerializeFMUstate(vehicle.c, buffer, len(serialized), ctypes.byref(state)) == ERROR
+    assert "belongs to 'StepperTable', not AirBearingVehicle" in vehicle.errors()[0]
+    table.free()
+
+
+def test_a_saved_state_restores_the_run_bit_for_bit(vehicle):
+    assert vehicle.initialize() == OK
+    assert vehicle.set_real("attach_point", 1e-4) == OK
+    for k in range(20):
+        assert vehicle.step(k * 0.05) == OK
+    serialized = vehicle.fmu.serializeFMUstate(vehicle.fmu.getFMUstate())
+    first = [vehicle.step((20 + k) * 0.05) == OK and vehicle.get_real("attitude") for k in range(20)]
+    vehicle.fmu.setFMUstate(vehicle.fmu.deSerializeFMUstate(serialized))
+    again = [vehicle.step((20 + k) * 0.05) == OK and vehicle.get_real("attitude") for k in range(20)]
+    assert first == again and all(first)
+
+
+def test_reset_returns_to_the_start_values(vehicle):
+    assert vehicle.set_real("mass", 7.0) == OK
+    assert vehicle.initialize() == OK
+    assert vehicle.dll.fmi2Reset(vehicle.c) == OK
+    assert vehicle.get_real("mass") != 7.0
+    assert vehicle.initialize() == OK and vehicle.step(0.0) == OK
+
+
+def test_errors_reach_the_logger_with_logging_off_and_debug_messages_do_not(fmu_paths, tmp_path):
+    quiet = Instance(fmu_paths["AirBearingVehicle"], tmp_path / "quiet", False)
+    assert quiet.set_real("mass", -1.0) == OK and quiet.initialize() == ERROR
+    assert [status for status, _ in quiet.log] == [ERROR]
+    quiet.free()
