@@ -1,0 +1,213 @@
+/*
+ * An FMI 2.0 host in C that plays the outside tools' role: several different FMUs in one process,
+ * the FMU's logging as the host chooses, misuse sequences, state save and restore cycles.
+ *
+ * usage: fmi2_scenarios LOGGING_ON SPEC...   with SPEC = FOLDER:IDENTIFIER:GUID:INPUT_VR:FIXED_PARAMETER_VR:OUTPUT_VR
+ *
+ * Every FMU is loaded and instantiated before any is stepped, then each line printed is
+ * "IDENTIFIER check ok|FAILED"; the exit status is 0 only if every check held.
+ */
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void *fmi2Component;
+typedef unsigned int fmi2ValueReference;
+typedef int fmi2Status;
+typedef struct {
+    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(void *, fmi2Status);
+    void *componentEnvironment;
+} fmi2CallbackFunctions;
+
+enum { OK = 0, ERROR = 3 };
+static int errors_logged, failures;
+
+static void logger(void *environment, const char *instance, fmi2Status status, const char *category,
+                   const char *message, ...)
+{
+    (void)environment, (void)category;
+    if (status >= ERROR)
+        ++errors_logged;
+    va_list arguments;
+    va_start(arguments, message);
+    fprintf(stderr, "[%s %d] ", instance ? instance : "?", status);
+    vfprintf(stderr, message, arguments);
+    fputc('\n', stderr);
+    va_end(arguments);
+}
+
+typedef struct {
+    const char *identifier, *guid;
+    char resources[4096];
+    unsigned input, parameter, output;
+    void *library;
+    fmi2Component c;
+    fmi2Component (*instantiate)(const char *, int, const char *, const char *, const fmi2CallbackFunctions *, int, int);
+    fmi2Status (*setup)(fmi2Component, int, double, double, int, double);
+    fmi2Status (*enter)(fmi2Component), (*exit_)(fmi2Component), (*terminate)(fmi2Component);
+    fmi2Status (*do_step)(fmi2Component, double, double, int);
+    fmi2Status (*get_real)(fmi2Component, const fmi2ValueReference *, size_t, double *);
+    fmi2Status (*set_real)(fmi2Component, const fmi2ValueReference *, size_t, const double *);
+    fmi2Status (*get_state)(fmi2Component, void **), (*set_state)(fmi2Component, void *);
+    fmi2Status (*free_state)(fmi2Component, void **);
+    fmi2Status (*state_size)(fmi2Component, void *, size_t *);
+    fmi2Status (*serialize)(fmi2Component, void *, char *, size_t);
+    fmi2Status (*deserialize)(fmi2Component, const char *, size_t, void **);
+    void (*free_instance)(fmi2Component);
+} Fmu;
+
+static void check(const Fmu *fmu, const char *what, int held)
+{
+    printf("%s %s %s\n", fmu->identifier, what, held ? "ok" : "FAILED");
+    if (!held)
+        ++failures;
+}
+
+/* a refusal is fmi2Error, whatever loggingOn is */
+static void refused(const Fmu *fmu, const char *what, fmi2Status status)
+{
+    check(fmu, what, status == ERROR);
+}
+
+static void *symbol(void *library, const char *name)
+{
+    void *address = dlsym(library, name);
+    if (address == NULL) {
+        fprintf(stderr, "missing %s\n", name);
+        exit(3);
+    }
+    return address;
+}
+
+static double output(Fmu *fmu)
+{
+    double value = NAN;
+    fmu->get_real(fmu->c, &fmu->output, 1, &value);
+    return value;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 3) {
+        fprintf(stderr, "usage: %s LOGGING_ON FOLDER:IDENTIFIER:GUID:INPUT_VR:PARAMETER_VR:OUTPUT_VR...\n", argv[0]);
+        return 2;
+    }
+    int logging = atoi(argv[1]), count = argc - 2;
+    Fmu *fmus = calloc((size_t)count, sizeof *fmus);
+    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    for (int i = 0; i < count; ++i) {
+        Fmu *fmu = &fmus[i];
+        char *folder = strtok(argv[2 + i], ":");
+        fmu->identifier = strtok(NULL, ":");
+        fmu->guid = strtok(NULL, ":");
+        fmu->input = (unsigned)atoi(strtok(NULL, ":"));
+        fmu->parameter = (unsigned)atoi(strtok(NULL, ":"));
+        fmu->output = (unsigned)atoi(strtok(NULL, ":"));
+        char path[4096];
+        snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", folder, fmu->identifier);
+        snprintf(fmu->resources, sizeof fmu->resources, "file://%s/resources", folder);
+        fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+        if (fmu->library == NULL) {
+            fprintf(stderr, "dlopen failed: %s\n", dlerror());
+            return 3;
+        }
+        fmu->instantiate = symbol(fmu->library, "fmi2Instantiate");
+        fmu->setup = symbol(fmu->library, "fmi2SetupExperiment");
+        fmu->enter = symbol(fmu->library, "fmi2EnterInitializationMode");
+        fmu->exit_ = symbol(fmu->library, "fmi2ExitInitializationMode");
+        fmu->terminate = symbol(fmu->library, "fmi2Terminate");
+        fmu->do_step = symbol(fmu->library, "fmi2DoStep");
+        fmu->get_real = symbol(fmu->library, "fmi2GetReal");
+        fmu->set_real = symbol(fmu->library, "fmi2SetReal");
+        fmu->get_state = symbol(fmu->library, "fmi2GetFMUstate");
+        fmu->set_state = symbol(fmu->library, "fmi2SetFMUstate");
+        fmu->free_state = symbol(fmu->library, "fmi2FreeFMUstate");
+        fmu->state_size = symbol(fmu->library, "fmi2SerializedFMUstateSize");
+        fmu->serialize = symbol(fmu->library, "fmi2SerializeFMUstate");
+        fmu->deserialize = symbol(fmu->library, "fmi2DeSerializeFMUstate");
+        fmu->free_instance = symbol(fmu->library, "fmi2FreeInstance");
+
+        int before = errors_logged;
+        check(fmu, "a wrong GUID gives NULL",
+              fmu->instantiate(fmu->identifier, 1, "{wrong}", fmu->resources, &callbacks, 0, logging) == NULL);
+        check(fmu, "and is logged", errors_logged == before + 1);
+        fmu->c = fmu->instantiate(fmu->identifier, 1, fmu->guid, fmu->resources, &callbacks, 0, logging);
+        check(fmu, "instantiate", fmu->c != NULL);
+        if (fmu->c == NULL)
+            return 4;
+    }
+    /* every FMU is in the process now: the misuse sequences, one FMU after another */
+    for (int i = 0; i < count; ++i) {
+        Fmu *fmu = &fmus[i];
+        const double nan = NAN, one = 1.0;
+        const unsigned unknown = 100000;
+        refused(fmu, "doStep before initialization", fmu->do_step(fmu->c, 0.0, 0.05, 1));
+        refused(fmu, "set an unknown value reference", fmu->set_real(fmu->c, &unknown, 1, &one));
+        refused(fmu, "set an output", fmu->set_real(fmu->c, &fmu->output, 1, &one));
+        refused(fmu, "set a parameter to NaN", fmu->set_real(fmu->c, &fmu->parameter, 1, &nan));
+        check(fmu, "initialize", fmu->setup(fmu->c, 0, 0.0, 0.0, 0, 0.0) == OK && fmu->enter(fmu->c) == OK &&
+                                     fmu->exit_(fmu->c) == OK);
+        double parameter_before = NAN, parameter_after = NAN;
+        fmu->get_real(fmu->c, &fmu->parameter, 1, &parameter_before);
+        refused(fmu, "set a fixed parameter after initialization", fmu->set_real(fmu->c, &fmu->parameter, 1, &one));
+        fmu->get_real(fmu->c, &fmu->parameter, 1, &parameter_after);
+        check(fmu, "and it is unchanged", parameter_before == parameter_after);
+        refused(fmu, "set an input to NaN", fmu->set_real(fmu->c, &fmu->input, 1, &nan));
+        refused(fmu, "a communication point ahead of the time", fmu->do_step(fmu->c, 0.05, 0.05, 1));
+        refused(fmu, "a communication point behind the time", fmu->do_step(fmu->c, -0.05, 0.05, 1));
+        int stepped = 1;
+        for (int k = 0; k < 40; ++k)
+            stepped &= fmu->do_step(fmu->c, k * 0.05, 0.05, 1) == OK;
+        check(fmu, "40 steps after the refusals", stepped);
+    }
+    /* interleaved steps of all FMUs, with 100 save/serialize/restore cycles each on the way */
+    for (int i = 0; i < count; ++i) {
+        Fmu *fmu = &fmus[i];
+        void *state = NULL;
+        int held = fmu->get_state(fmu->c, &state) == OK;
+        size_t size = 0;
+        held &= fmu->state_size(fmu->c, state, &size) == OK && size > 0;
+        char *bytes = malloc(size);
+        held &= fmu->serialize(fmu->c, state, bytes, size) == OK;
+        double expected[20];
+        for (int k = 0; k < 20; ++k) {
+            held &= fmu->do_step(fmu->c, (40 + k) * 0.05, 0.05, 1) == OK;
+            expected[k] = output(fmu);
+        }
+        for (int cycle = 0; cycle < 100 && held; ++cycle) {
+            void *restored = NULL;
+            held &= fmu->deserialize(fmu->c, bytes, size, &restored) == OK;
+            held &= fmu->set_state(fmu->c, restored) == OK;
+            held &= fmu->free_state(fmu->c, &restored) == OK && restored == NULL;
+            for (int k = 0; k < 20; ++k) {
+                held &= fmu->do_step(fmu->c, (40 + k) * 0.05, 0.05, 1) == OK;
+                held &= output(fmu) == expected[k]; /* bit for bit */
+            }
+        }
+        check(fmu, "100 restore cycles give the same outputs", held);
+        int malformed = 1;
+        for (int attempt = 1; attempt <= 20; ++attempt) {
+            void *restored = NULL;
+            bytes[attempt % size] ^= (char)attempt;
+            malformed &= fmu->deserialize(fmu->c, bytes, attempt % 2 ? size : (size_t)attempt, &restored) == ERROR ||
+                         (restored != NULL && fmu->free_state(fmu->c, &restored) == OK);
+        }
+        check(fmu, "malformed states are refused, never a crash", malformed);
+        free(bytes);
+        fmu->free_state(fmu->c, &state);
+    }
+    for (int i = 0; i < count; ++i) {
+        Fmu *fmu = &fmus[i];
+        check(fmu, "terminate", fmu->terminate(fmu->c) == OK);
+        fmu->free_instance(fmu->c);
+        dlclose(fmu->library);
+    }
+    printf("%d checks failed\n", failures);
+    return failures ? 1 : 0;
+}
