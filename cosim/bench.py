@@ -21,6 +21,7 @@ import numpy as np
 
 from . import ssp as ssp_reader
 from .algorithm import GaussSeidel
+from .bench_boundary import bench_boundary
 from .monolithic import simulate_monolithic
 from .pointing import ARCSEC, rms
 from .recorder import Recorder
@@ -229,6 +230,15 @@ def markdown(results: dict) -> str:
     lines += ["", f"Accuracy of the {accuracy['step_size']} s step (no sensor noise, against the monolithic "
               f"reference at {accuracy['reference_step']} s): max {accuracy['max_attitude_difference_arcsec']:.3g} "
               f"arcsec, rms {accuracy['rms_attitude_difference_arcsec']:.3g} arcsec."]
+    boundary = results["boundary"]
+    lines += ["", f"The FMI boundary from a C host, median ns per call of {boundary['calls']} (a model that does "
+              "nothing, eight values per get and set):", "",
+              "| native layer | fmi2SetReal (8) | fmi2GetReal (8) | fmi2DoStep |", "|---|---|---|---|"]
+    for key, label in (("ours", "this project's (fmu_runtime/fmi2_python.c)"), ("pythonfmu", "pythonfmu 0.7's")):
+        row = boundary[key]
+        cells = ([f"{row[k]:.0f}" for k in ("set_real_8_ns", "get_real_8_ns", "do_step_ns")] if "error" not in row
+                 else [f"did not run: {' '.join(row['error'])}", "", ""])
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     scaling = results["scaling"]
     lines += ["", "| simulated duration [s] | wall [s] |", "|---|---|"]
     lines += [f"| {d} | {s:.3f} |" for d, s in scaling["seconds_by_simulated_duration"].items()]
@@ -263,6 +273,7 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 5, quick: bool = False
     results["fmpy_simulate_ssp"] = bench_fmpy_simulate_ssp(ssp_path, min(repetitions, 3), stop)
     results["libcosim"] = bench_libcosim(ssp_path, min(repetitions, 3), stop)
     results["accuracy"] = accuracy_of_the_default_step(ssp_path, stop)
+    results["boundary"] = bench_boundary()
     results["scaling"] = bench_scaling(ssp_path, 1 if quick else repetitions,
                                        durations=(10.0, 50.0) if quick else (100.0, 500.0, 1000.0, 5000.0),
                                        copies=(1, 2) if quick else (1, 2, 4), stop_time=stop)

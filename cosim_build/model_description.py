@@ -49,7 +49,7 @@ def model_description(cls, guid: str, generation_tool: str) -> bytes:
         "providesDirectionalDerivative": "false",
     })
     used_units = sorted({v.unit for v in variables if v.unit})
-    unit_definitions = ET.SubElement(root, "UnitDefinitions")
+    unit_definitions = ET.SubElement(root, "UnitDefinitions") if used_units else None
     for name in used_units:
         unit = UNITS[name]
         element = ET.SubElement(unit_definitions, "Unit", {"name": name})

@@ -9,8 +9,11 @@ def test_quick_benchmark_writes_json_and_markdown(ssp_path, tmp_path, capsys):
                        "--no-campaign", "--soak-hours", "0.05"])
     assert status == 0
     results = json.loads((tmp_path / "bench.json").read_text())
-    for key in ("master", "monolithic", "libcosim", "fmpy_simulate_ssp", "accuracy", "scaling", "soak"):
+    for key in ("master", "monolithic", "libcosim", "fmpy_simulate_ssp", "accuracy", "scaling", "soak", "boundary"):
         assert key in results
+    # both native layers ran the probe from the C host (their timings are reported, not asserted)
+    assert {"set_real_8_ns", "get_real_8_ns", "do_step_ns"} <= set(results["boundary"]["ours"])
+    assert {"set_real_8_ns", "get_real_8_ns", "do_step_ns"} <= set(results["boundary"]["pythonfmu"])
     assert results["master"]["median"] > 0 and results["master"]["split"]["total"] > 0
     assert results["soak"]["missed_samples"] == 0
     table = (tmp_path / "bench.md").read_text()
