@@ -22,8 +22,8 @@ CALLS = 20000
 
 def _host(folder: Path) -> Path:
     executable = folder / "fmi2_boundary"
-    completed = subprocess.run(["gcc", "-O2", "-o", str(executable), str(HOST_SOURCE), "-ldl"], capture_output=True,
-                               text=True)
+    command = ["gcc", "-O2", f"-I{HOST_SOURCE.parent}", "-o", str(executable), str(HOST_SOURCE), "-ldl"]
+    completed = subprocess.run(command, capture_output=True, text=True)
     if completed.returncode != 0:
         raise CosimError(f"{HOST_SOURCE.name}: gcc failed ({completed.stderr.strip()[:200]})")
     return executable

@@ -10,16 +10,7 @@
 #include <stdlib.h>
 #include <time.h>
 
-typedef void *fmi2Component;
-typedef unsigned int fmi2ValueReference;
-typedef int fmi2Status;
-typedef struct {
-    void (*logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(void *, fmi2Status);
-    void *componentEnvironment;
-} fmi2CallbackFunctions;
+#include "fmi2_host_types.h"
 
 static void logger(void *e, const char *i, fmi2Status s, const char *c, const char *m, ...)
 {

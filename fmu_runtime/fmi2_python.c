@@ -764,49 +764,40 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
     return status;
 }
 
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+/* a change of mode that calls one method of the slave: `from` -> `to`, or FAILED if it raises */
+static fmi2Status transition(fmi2Component c, const char *function, int from, PyObject *method, int to)
 {
-    Instance *instance = checked(c, "fmi2EnterInitializationMode", BIT(INSTANTIATED));
+    Instance *instance = checked(c, function, BIT(from));
     if (instance == NULL)
         return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_slave(instance, names.enter_initialization_mode, "fmi2EnterInitializationMode",
-                                   FAILED, NULL, NULL, NULL);
+    fmi2Status status = call_slave(instance, method, function, FAILED, NULL, NULL, NULL);
     py.PyGILState_Release(gil);
     if (status < fmi2Error)
-        instance->mode = INITIALIZATION;
+        instance->mode = to;
     return status;
+}
+
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    return transition(c, "fmi2EnterInitializationMode", INSTANTIATED, names.enter_initialization_mode,
+                      INITIALIZATION);
 }
 
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    Instance *instance = checked(c, "fmi2ExitInitializationMode", BIT(INITIALIZATION));
-    if (instance == NULL)
-        return fmi2Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_slave(instance, names.exit_initialization_mode, "fmi2ExitInitializationMode",
-                                   FAILED, NULL, NULL, NULL);
-    py.PyGILState_Release(gil);
-    if (status < fmi2Error)
-        instance->mode = STEP_COMPLETE;
-    return status;
+    return transition(c, "fmi2ExitInitializationMode", INITIALIZATION, names.exit_initialization_mode,
+                      STEP_COMPLETE);
 }
 
 EXPORT fmi2Status fmi2Terminate(fmi2Component c)
 {
-    Instance *instance = checked(c, "fmi2Terminate", BIT(STEP_COMPLETE) | BIT(FAILED));
-    if (instance == NULL)
-        return fmi2Error;
-    if (instance->mode == FAILED) { /* nothing left to finish; the instance may now be freed or reset */
-        instance->mode = TERMINATED;
+    Instance *instance = c;
+    if (instance != NULL && instance->magic == INSTANCE_MAGIC && instance->mode == FAILED) {
+        instance->mode = TERMINATED; /* nothing left to finish; the instance may now be freed or reset */
         return fmi2OK;
     }
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = call_slave(instance, names.terminate, "fmi2Terminate", FAILED, NULL, NULL, NULL);
-    py.PyGILState_Release(gil);
-    if (status < fmi2Error)
-        instance->mode = TERMINATED;
-    return status;
+    return transition(c, "fmi2Terminate", STEP_COMPLETE, names.terminate, TERMINATED);
 }
 
 EXPORT fmi2Status fmi2Reset(fmi2Component c)
@@ -1033,35 +1024,18 @@ static fmi2Status no_status(fmi2Component c, const char *function)
     return fmi2Discard;
 }
 
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    (void)s, (void)value;
-    return no_status(c, "fmi2GetStatus");
-}
-
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    (void)s, (void)value;
-    return no_status(c, "fmi2GetRealStatus");
-}
-
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    (void)s, (void)value;
-    return no_status(c, "fmi2GetIntegerStatus");
-}
-
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    (void)s, (void)value;
-    return no_status(c, "fmi2GetBooleanStatus");
-}
-
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    (void)s, (void)value;
-    return no_status(c, "fmi2GetStringStatus");
-}
+/* fmi2GetStatus and its typed variants: this FMU has no asynchronous step to report on */
+#define NO_STATUS(name, type) \
+    EXPORT fmi2Status name(fmi2Component c, const fmi2StatusKind s, type *value) \
+    { \
+        (void)s, (void)value; \
+        return no_status(c, #name); \
+    }
+NO_STATUS(fmi2GetStatus, fmi2Status)
+NO_STATUS(fmi2GetRealStatus, fmi2Real)
+NO_STATUS(fmi2GetIntegerStatus, fmi2Integer)
+NO_STATUS(fmi2GetBooleanStatus, fmi2Boolean)
+NO_STATUS(fmi2GetStringStatus, fmi2String)
 
 static fmi2Status unsupported(fmi2Component c, const char *function)
 {

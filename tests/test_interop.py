@@ -24,6 +24,7 @@ from cosim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 HOST_SOURCE = Path(__file__).with_name("c_host") / "fmi2_host.c"
+HOST_HEADER = ROOT / "cosim" / "fmi2_host_types.h"
 IDENTIFIERS = ("StepperTable", "AirBearingVehicle", "Autocollimator", "PointingController")
 CLEAN_ENVIRONMENT = {"PATH": "/usr/bin:/bin"}  # no LD_PRELOAD, no LD_LIBRARY_PATH, no PYTHONPATH, no PYTHONHOME
 ARCSEC = math.pi / 648000.0
@@ -40,7 +41,8 @@ def c_host(tmp_path_factory):
     if shutil.which("gcc") is None:
         pytest.fail("gcc is needed to compile the C host (and to build the FMUs)")
     executable = tmp_path_factory.mktemp("c_host") / "fmi2_host"
-    subprocess.run(["gcc", "-O1", "-o", str(executable), str(HOST_SOURCE), "-ldl"], check=True)
+    subprocess.run(["gcc", "-O1", f"-I{HOST_HEADER.parent}", "-o", str(executable), str(HOST_SOURCE), "-ldl"],
+                   check=True)
     return executable
 
 
@@ -332,6 +334,8 @@ def test_readme_commands_for_other_tools_run(built, tmp_path):
     shutil.copy(ssp_file, tmp_path / "ssp" / "tethered_pointing.ssp")
     (tmp_path / "tests" / "c_host").mkdir(parents=True)
     shutil.copy(HOST_SOURCE, tmp_path / "tests" / "c_host")
+    (tmp_path / "cosim").mkdir()
+    shutil.copy(HOST_HEADER, tmp_path / "cosim")
     blocks = _readme_blocks()
     assert {kind for kind, _ in blocks} == {"python", "bash"}
     for kind, code in blocks:
