@@ -13,9 +13,10 @@ from typing import Dict
 import numpy as np
 from scipy import signal
 
+from fmu_runtime.units import ARCSEC
+
 from . import paper
 
-ARCSEC = math.pi / 648000.0
 
 
 @dataclass(frozen=True)

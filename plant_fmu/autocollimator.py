@@ -48,8 +48,8 @@ from fmu_runtime.errors import (
     require_step_size,
 )
 from plant_fmu.noise import GaussianNoise
+from fmu_runtime.units import ARCSEC
 
-ARCSEC = math.pi / 648000.0
 DEGREE = math.pi / 180.0
 
 

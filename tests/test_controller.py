@@ -9,8 +9,8 @@ import scipy.linalg
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign, design
 from fmu_runtime.errors import InputError
+from fmu_runtime.units import ARCSEC
 
-ARCSEC = math.pi / 648000.0
 INITIAL_ATTITUDE = 80.0 * ARCSEC
 CM_OFFSET = 0.6e-3  # actual mass center relative to the assumed one, m
 

@@ -10,8 +10,8 @@ from cosim.errors import CosimError
 from cosim.monolithic import COLUMNS, simulate_monolithic
 from cosim.simulation import simulate
 from cosim.system import build_system, restore, state_of
+from fmu_runtime.units import ARCSEC
 
-ARCSEC = math.pi / 648000.0
 
 
 @pytest.fixture(scope="module")

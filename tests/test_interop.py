@@ -21,13 +21,13 @@ from cosim.algorithm import Jacobi
 from cosim.errors import CosimError
 from cosim.libcosim_run import run_libcosim
 from cosim.simulation import simulate
+from fmu_runtime.units import ARCSEC
 
 ROOT = Path(__file__).resolve().parent.parent
 HOST_SOURCE = Path(__file__).with_name("c_host") / "fmi2_host.c"
 HOST_HEADER = ROOT / "cosim" / "fmi2_host_types.h"
 IDENTIFIERS = ("StepperTable", "AirBearingVehicle", "Autocollimator", "PointingController")
 CLEAN_ENVIRONMENT = {"PATH": "/usr/bin:/bin"}  # no LD_PRELOAD, no LD_LIBRARY_PATH, no PYTHONPATH, no PYTHONHOME
-ARCSEC = math.pi / 648000.0
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}

@@ -21,8 +21,8 @@ from plant_fmu.autocollimator import Autocollimator, AutocollimatorParameters
 from fmu_runtime.errors import InputError, ParameterError
 from plant_fmu.stepper import StepperTable, StepperTableParameters
 from plant_fmu.vehicle import AirBearingVehicle, AirBearingVehicleParameters
+from fmu_runtime.units import ARCSEC
 
-ARCSEC = math.pi / 648000.0
 DEFAULTS = AirBearingVehicleParameters()
 QUICK = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
