@@ -11,6 +11,7 @@ from pathlib import Path
 
 from cosim_build.native import NativeBuildError
 
+from . import __version__
 from .errors import CosimError
 
 
@@ -140,6 +141,7 @@ def bench_command(arguments) -> None:
 
 def parser() -> argparse.ArgumentParser:
     main_parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
+    main_parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = main_parser.add_subparsers(dest="command", required=True)
     run_parser = commands.add_parser("run", help="co-simulate an SSP and compare with the paper")
     run_parser.add_argument("ssp", nargs="?", help="the .ssp to run (default: build and run ssp/tethered_pointing.ssp)")

@@ -29,3 +29,12 @@ def test_mistakes_end_in_one_line_and_status_2(ssp_path, tmp_path, capsys, argum
     assert status == 2
     assert error.startswith("cosim: error: ") and error.count("\n") == 1
     assert message in error
+
+
+def test_version_is_the_package_version(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as exited:
+        cli.main(["--version"])
+    assert exited.value.code == 0
+    assert capsys.readouterr().out.strip() == f"cosim {version('tethered-pointing')}"
