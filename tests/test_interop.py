@@ -349,3 +349,15 @@ def test_readme_commands_for_other_tools_run(built, tmp_path):
         completed = subprocess.run(command, cwd=tmp_path, env=environment, capture_output=True, text=True,
                                    timeout=300)
         assert completed.returncode == 0, (code, completed.stdout[-2000:], completed.stderr[-2000:])
+
+
+def test_the_single_fmu_fmpy_example_gives_the_torque_of_eq_6(fmu_paths):
+    import runpy
+
+    example = runpy.run_path(str(ROOT / "examples" / "fmpy_single_fmu.py"))
+    result = example["run"](str(fmu_paths["AirBearingVehicle"]), stop_time=2.0)
+    before, after = result[result["time"] < 1.0][-1], result[result["time"] > 1.0][0]
+    # torque = F (r + c): the step of r adds F * step; the two samples lie 0.1 s apart, over which the
+    # attitude and the tether's line of action move a little (1.5e-4 of the increment here)
+    assert after["torque"] - before["torque"] == pytest.approx(after["tension"] * example["STEP"], rel=1e-3)
+    assert before["torque"] == pytest.approx(before["tension"] * 0.6e-3, rel=1e-3)  # c = 0.6 mm, r = 0

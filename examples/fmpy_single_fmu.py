@@ -1,0 +1,28 @@
+"""One FMU alone with fmpy's simulate_fmu and an input signal (no import of this project).
+
+    python examples/fmpy_single_fmu.py fmus/AirBearingVehicle.fmu
+
+The AirBearingVehicle, open loop from its start values (80 arcsec, mass center 0.6 mm off), with
+its attach point stepped from 0 to 0.1 mm at t = 1 s: the tether tension F acts about the mass
+center with the arm r + c (Eq. 6), so the torque grows by F * 0.1 mm and the attitude runs away.
+"""
+import sys
+
+import numpy as np
+from fmpy import simulate_fmu
+
+STEP = 1e-4  # m
+
+
+def run(fmu_path, stop_time=20.0):
+    signal = np.array([(0.0, 0.0), (1.0, 0.0), (1.0, STEP), (stop_time, STEP)],
+                      dtype=[("time", float), ("attach_point", float)])
+    return simulate_fmu(fmu_path, stop_time=stop_time, step_size=0.05, output_interval=0.05, input=signal,
+                        output=["attitude", "torque", "tension"])
+
+
+if __name__ == "__main__":
+    result = run(sys.argv[1] if len(sys.argv) > 1 else "fmus/AirBearingVehicle.fmu")
+    for row in result[::40]:
+        print(f"t = {row['time']:5.1f} s  attitude = {row['attitude'] * 648000 / np.pi:9.3f} arcsec  "
+              f"torque = {row['torque']:.3e} N.m  tension = {row['tension']:.4f} N")
