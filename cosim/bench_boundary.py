@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -69,7 +68,6 @@ def bench_boundary() -> dict:
             results["pythonfmu"] = _time(host, theirs, folder / "theirs_unzipped", environment)
         else:
             results["pythonfmu"] = {"error": "the building interpreter has no shared library to preload"}
-        shutil.rmtree(folder / "ours_unzipped", ignore_errors=True)
     results["calls"] = CALLS
     return results
 

@@ -50,11 +50,12 @@
 #include <unistd.h>
 #include <wchar.h>
 
-#ifndef BUILD_LIBPYTHON
-#define BUILD_LIBPYTHON ""
+#if !defined(BUILD_LIBPYTHON) || !defined(BUILD_PYTHON_MINOR)
+#ifndef CHECK_STABLE_ABI
+#error "cosim_build defines BUILD_LIBPYTHON and BUILD_PYTHON_MINOR (the building interpreter's library and version)"
 #endif
-#ifndef BUILD_PYTHON_MINOR
-#define BUILD_PYTHON_MINOR 11
+#define BUILD_LIBPYTHON ""
+#define BUILD_PYTHON_MINOR 9
 #endif
 #define OLDEST_PYTHON_MINOR 9
 #define NEWEST_PYTHON_MINOR 14
@@ -127,6 +128,7 @@ static struct {
     PYTHON_FUNCTIONS(POINTER)
     PyObject **KeyboardInterrupt;
     PyObject **ValueError;
+    PyObject *None;
 } py;
 
 /* --- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ---------------------------------- */
@@ -196,8 +198,9 @@ static int resolve_all(void *handle)
     PYTHON_FUNCTIONS(RESOLVE)
     py.KeyboardInterrupt = (PyObject **)dlsym(handle, "PyExc_KeyboardInterrupt");
     py.ValueError = (PyObject **)dlsym(handle, "PyExc_ValueError");
-    if (py.KeyboardInterrupt == NULL || py.ValueError == NULL) {
-        snprintf(python_error, sizeof python_error, "the Python library lacks its exception types");
+    py.None = (PyObject *)dlsym(handle, "_Py_NoneStruct"); /* what Py_None stands for, in every 3.x */
+    if (py.KeyboardInterrupt == NULL || py.ValueError == NULL || py.None == NULL) {
+        snprintf(python_error, sizeof python_error, "the Python library lacks its exception types or None");
         return 0;
     }
     return 1;
@@ -270,6 +273,13 @@ static void *open_python(int *minor)
              "it in FMU_PYTHON_LIBRARY",
              OLDEST_PYTHON_MINOR);
     return NULL;
+}
+
+/* a new reference to None, as pythonfmu's setup_experiment takes for an undefined stop or tolerance */
+static PyObject *new_none(void)
+{
+    py.Py_IncRef(py.None);
+    return py.None;
 }
 
 static PyObject *intern(const char *text)
@@ -378,6 +388,7 @@ typedef struct {
     int mode;
     double time;
     PyObject *python; /* what the slave's get_fmu_state returned */
+    PyObject *bytes;  /* its state_to_bytes, made once: hosts ask for the size, then for the bytes */
 } State;
 
 static void log_text(Instance *instance, fmi2Status status, const char *category, const char *text)
@@ -754,8 +765,8 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
                       startTime, stopTime);
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *start = py.PyFloat_FromDouble(startTime);
-    PyObject *stop = stopTimeDefined ? py.PyFloat_FromDouble(stopTime) : py.PyBool_FromLong(0);
-    PyObject *tol = toleranceDefined ? py.PyFloat_FromDouble(tolerance) : py.PyBool_FromLong(0);
+    PyObject *stop = stopTimeDefined ? py.PyFloat_FromDouble(stopTime) : new_none();
+    PyObject *tol = toleranceDefined ? py.PyFloat_FromDouble(tolerance) : new_none();
     fmi2Status status = call_slave(instance, names.setup_experiment, "fmi2SetupExperiment", -1, start, stop, tol);
     py.Py_DecRef(start), py.Py_DecRef(stop), py.Py_DecRef(tol);
     py.PyGILState_Release(gil);
@@ -1106,6 +1117,8 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
         }
     } else if (saved->python) {
         py.Py_DecRef(saved->python); /* overwrite the state the host passed in */
+        if (saved->bytes) py.Py_DecRef(saved->bytes);
+        saved->bytes = NULL;
     }
     py.PyGILState_Release(gil);
     saved->magic = STATE_MAGIC;
@@ -1146,6 +1159,7 @@ EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
         return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     py.Py_DecRef(saved->python);
+    if (saved->bytes) py.Py_DecRef(saved->bytes);
     py.PyGILState_Release(gil);
     saved->magic = 0;
     free(saved);
@@ -1158,9 +1172,13 @@ EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 #define SERIAL_MAGIC "FMUSTAT1"
 #define SERIAL_HEADER (8 + 8 + 8)
 
+/* the state's serialized bytes (a new reference), made at the first call; with the GIL */
 static PyObject *state_bytes(Instance *instance, State *saved)
 {
-    return py.PyObject_CallMethodObjArgs(instance->slave, names.state_to_bytes, saved->python, NULL);
+    if (saved->bytes == NULL)
+        saved->bytes = py.PyObject_CallMethodObjArgs(instance->slave, names.state_to_bytes, saved->python, NULL);
+    if (saved->bytes) py.Py_IncRef(saved->bytes);
+    return saved->bytes;
 }
 
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)

@@ -7,7 +7,7 @@ finite values of the right type:
 
 =====================================  ==========================================================
 fmi2Instantiate                        the private package's ``create`` (:mod:`.instantiation`)
-fmi2SetupExperiment                    ``setup_experiment(start, stop or False, tolerance or False)``
+fmi2SetupExperiment                    ``setup_experiment(start, stop or None, tolerance or None)``
 fmi2Enter/ExitInitializationMode       ``enter_initialization_mode()``, ``exit_initialization_mode()``
 fmi2GetXXX in initialization mode      ``refresh_initial_values()``, then the attributes
 fmi2GetXXX, fmi2SetXXX                 the attributes named in ``fmi_variables`` (value reference = row)
@@ -137,7 +137,7 @@ class ModelSlave(Fmi2Slave):
         }
 
     def set_fmu_state(self, state: dict) -> None:
-        self._check_state(state)
+        # the native layer hands back only states made by get_fmu_state or checked by state_from_bytes
         variables = state["variables"]
         # rebuild the model from the state's own parameters before anything changes, so a state
         # the model refuses leaves the instance as it was

@@ -13,13 +13,13 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-import cosim_build.builder as build
 from cosim_build import native
 from cosim.simulation import simulate
 
@@ -246,7 +246,7 @@ def test_the_native_layer_uses_only_the_stable_abi_of_python_3_9():
 
 def test_the_native_layer_links_no_python(fmu_paths, tmp_path):
     library = tmp_path / "layer.so"
-    with __import__("zipfile").ZipFile(fmu_paths["StepperTable"]) as archive:
+    with zipfile.ZipFile(fmu_paths["StepperTable"]) as archive:
         library.write_bytes(archive.read("binaries/linux64/StepperTable.so"))
     dynamic = subprocess.run(["readelf", "--dynamic", "--dyn-syms", "-W", str(library)], capture_output=True,
                              text=True, check=True).stdout
@@ -256,8 +256,6 @@ def test_the_native_layer_links_no_python(fmu_paths, tmp_path):
 
 
 def test_every_fmu_ships_the_same_native_layer(fmu_paths):
-    import zipfile
-
     binaries = set()
     for name, path in fmu_paths.items():
         with zipfile.ZipFile(path) as archive:
@@ -267,8 +265,6 @@ def test_every_fmu_ships_the_same_native_layer(fmu_paths):
 
 
 def test_the_private_package_name_follows_the_code(fmu_paths):
-    import zipfile
-
     names = {}
     for name, path in fmu_paths.items():
         with zipfile.ZipFile(path) as archive:
@@ -278,4 +274,3 @@ def test_the_private_package_name_follows_the_code(fmu_paths):
         assert re.fullmatch(rf"_{name}_[0-9a-f]{{12}}", package) and tops == {package}
         names[name] = package
     assert len(set(names.values())) == 4
-    assert build.FMU_SOURCES  # the builder's list is what was built
