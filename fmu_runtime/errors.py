@@ -66,6 +66,8 @@ def require_non_negative(name, value, unit=""):
 
 def require_finite_input(name, value, unit=""):
     """Return the step input ``value`` as a float; raise InputError if not finite."""
+    if type(value) is float and math.isfinite(value):  # every input of every step: one test, no further call
+        return value
     number = _as_real(InputError, name, value, unit)
     if not math.isfinite(number):
         raise InputError(f"{name} must be finite, got {_describe(value, unit)}")
@@ -74,6 +76,8 @@ def require_finite_input(name, value, unit=""):
 
 def require_step_size(step_size):
     """Return the communication step size as a float; raise InputError unless positive and finite."""
+    if type(step_size) is float and 0.0 < step_size < math.inf:  # False for NaN: it takes the slow path
+        return step_size
     number = _as_real(InputError, "step_size", step_size, "s")
     if not (math.isfinite(number) and number > 0.0):
         raise InputError(

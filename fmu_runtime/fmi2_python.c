@@ -165,7 +165,7 @@ static char python_error[1024]; /* empty once Python is usable */
 static struct {
     PyObject *create, *fmi_variables, *log_queue, *clear, *status, *category, *msg, *setup_experiment,
         *enter_initialization_mode, *exit_initialization_mode, *refresh_initial_values, *do_step, *terminate,
-        *get_fmu_state, *set_fmu_state, *state_to_bytes, *state_from_bytes, *name_attribute;
+        *get_fmu_state, *set_fmu_state, *state_to_bytes, *state_from_bytes, *name_attribute, *model;
 } names;
 
 /* Imports a private package by its file location, never through sys.path; a second load of
@@ -322,7 +322,7 @@ static void load_python(void)
     NAME(refresh_initial_values, "refresh_initial_values") NAME(do_step, "do_step") NAME(terminate, "terminate")
     NAME(get_fmu_state, "get_fmu_state") NAME(set_fmu_state, "set_fmu_state")
     NAME(state_to_bytes, "state_to_bytes") NAME(state_from_bytes, "state_from_bytes")
-    NAME(name_attribute, "__name__")
+    NAME(name_attribute, "__name__") NAME(model, "model")
     PyObject *code = py.Py_CompileString(BOOTSTRAP, "fmi2_python.c", 257 /* Py_file_input */);
     PyObject *globals = code ? py.PyDict_New() : NULL;
     if (globals && py.PyDict_SetItemString(globals, "__builtins__", py.PyEval_GetBuiltins()) == 0) {
@@ -906,8 +906,14 @@ static fmi2Status get_values(fmi2Component c, const fmi2ValueReference vr[], siz
     fmi2Status status = fmi2OK;
     if (instance->mode == INITIALIZATION) /* outputs and calculated parameters follow the values set so far */
         status = call_slave(instance, names.refresh_initial_values, function, -1, NULL, NULL, NULL);
+    /* outputs are read where the model computes them, so that no step copies them onto the slave;
+     * before the slave has a model (None) they are the slave's start values */
+    PyObject *model = status < fmi2Error ? py.PyObject_GetAttr(instance->slave, names.model) : NULL;
+    if (model == NULL && status < fmi2Error)
+        status = outcome(instance, NULL, function);
     for (size_t i = 0; i < n && status < fmi2Error; ++i) {
-        PyObject *value = py.PyObject_GetAttr(instance->slave, instance->variables[vr[i]].name);
+        PyObject *owner = instance->variables[vr[i]].causality == OUTPUT && model != py.None ? model : instance->slave;
+        PyObject *value = py.PyObject_GetAttr(owner, instance->variables[vr[i]].name);
         if (value == NULL) {
             status = outcome(instance, NULL, function);
             break;
@@ -930,6 +936,7 @@ static fmi2Status get_values(fmi2Component c, const fmi2ValueReference vr[], siz
         if (py.PyErr_Occurred())
             status = outcome(instance, NULL, function);
     }
+    if (model) py.Py_DecRef(model);
     py.PyGILState_Release(gil);
     return status;
 }

@@ -10,7 +10,8 @@ fmi2Instantiate                        the private package's ``create`` (:mod:`.
 fmi2SetupExperiment                    ``setup_experiment(start, stop or None, tolerance or None)``
 fmi2Enter/ExitInitializationMode       ``enter_initialization_mode()``, ``exit_initialization_mode()``
 fmi2GetXXX in initialization mode      ``refresh_initial_values()``, then the attributes
-fmi2GetXXX, fmi2SetXXX                 the attributes named in ``fmi_variables`` (value reference = row)
+fmi2GetXXX, fmi2SetXXX                 the attributes named in ``fmi_variables`` (value reference = row):
+                                       an output's of ``model`` once it is not None, any other's of the slave
 fmi2DoStep                             ``do_step(time, step_size)``
 fmi2Terminate                          ``terminate()``
 fmi2Get/SetFMUstate                    ``get_fmu_state()``, ``set_fmu_state(state)``
@@ -25,7 +26,8 @@ fmi2Error with the exception's type and message.  Messages put on pythonfmu's
 from __future__ import annotations
 
 import json
-from typing import Tuple
+from operator import attrgetter
+from typing import Callable, Tuple
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
@@ -42,6 +44,14 @@ _TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,)}
 STATE_FORMAT = 1
 
 
+def _tuple_getter(names: Tuple[str, ...]) -> Callable[[object], tuple]:
+    """``obj -> tuple of obj.name for name in names``, as one C call (``attrgetter`` gives a bare value for one name)."""
+    if len(names) == 1:
+        single = attrgetter(names[0])
+        return lambda obj: (single(obj),)
+    return attrgetter(*names) if names else (lambda obj: ())
+
+
 class ModelSlave(Fmi2Slave):
     """A pythonfmu slave that wraps one plain-Python model object.
 
@@ -50,7 +60,7 @@ class ModelSlave(Fmi2Slave):
     :meth:`make_model` (parameters by name -> model); the model has a
     ``step(time, step_size, *inputs)`` method, one attribute per output and
     calculated parameter, and ``get_state``/``set_state``.  The slave copies
-    inputs in, calls the model and copies outputs out; nothing else.
+    inputs in and calls the model; the native layer reads the outputs off the model.
 
     The FMU state holds the variables *and* the model's own complete state
     (estimator, integrator, stepper motion, noise generator), so that
@@ -73,6 +83,9 @@ class ModelSlave(Fmi2Slave):
         cls._outputs = tuple(v.name for v in cls.VARIABLES if v.causality == "output")
         cls._calculated = tuple(v.name for v in cls.VARIABLES if v.causality == "calculatedParameter")
         cls._parameters = tuple(v.name for v in cls.VARIABLES if v.causality == "parameter")
+        # do_step runs these once per step: an attrgetter reads all names in one call
+        cls._read_inputs = staticmethod(_tuple_getter(cls.INPUTS))
+        cls._read_outputs = staticmethod(_tuple_getter(cls._outputs))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -112,24 +125,20 @@ class ModelSlave(Fmi2Slave):
 
     def _initialize(self):
         self.model = self.make_model(self.parameter_values())
-        self._copy_outputs()
         for name in self._calculated:
             setattr(self, name, getattr(self.model, name))
 
     def do_step(self, current_time, step_size):
-        self.model.step(current_time, step_size, *[getattr(self, name) for name in self.INPUTS])
-        self._copy_outputs()
+        # the native layer reads the outputs off the model: nothing is copied per step
+        self.model.step(current_time, step_size, *self._read_inputs(self))
         return True
-
-    def _copy_outputs(self):
-        model = self.model
-        for name in self._outputs:
-            setattr(self, name, getattr(model, name))
 
     # FMU state: a plain dict, serialized as JSON that names its FMU (never pickle: the bytes
     # may come from anywhere, and unpickling runs code)
 
     def get_fmu_state(self) -> dict:
+        if self.model is not None:  # the model holds the current outputs (see do_step); plain attributes
+            self.__dict__.update(zip(self._outputs, self._read_outputs(self.model)))
         return {
             "variables": {v.name: getattr(self, v.name) for v in self.VARIABLES},
             "model": None if self.model is None else self.model.get_state(),
