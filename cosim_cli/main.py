@@ -256,7 +256,7 @@ def parser() -> argparse.ArgumentParser:
     bench_parser.add_argument("ssp", nargs="?", help="the built .ssp (default: build ssp/tethered_pointing.ssp)")
     bench_parser.add_argument("--out", help=f"folder of bench.json and bench.md "
                                             f"(default: a new {DEFAULT_REPORTS}/bench-DATE-TIME)")
-    bench_parser.add_argument("--repetitions", type=_count, default=5, help="repetitions per figure (median)")
+    bench_parser.add_argument("--repetitions", type=_count, default=9, help="repetitions per figure (median)")
     bench_parser.add_argument("--quick", action="store_true", help="short runs: checks that the benchmark works")
     bench_parser.add_argument("--no-campaign", action="store_true", help="skip timing the whole cosim reproduce")
     bench_parser.add_argument("--soak-hours", type=float, default=24.0, help="simulated hours of the soak (0: none)")

@@ -104,7 +104,7 @@ def bench_soak(ssp_path, hours: float) -> dict:
             "attitude_rms_arcsec_last": segments[-1].attitude_rms / ARCSEC}
 
 
-def run_benchmark(ssp_path, out: Path, repetitions: int = 5, quick: bool = False,
+def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False,
                   campaign: bool = True, soak_hours: float = 24.0) -> dict:
     """Measure everything and write ``out/bench.json`` and ``out/bench.md``.
 

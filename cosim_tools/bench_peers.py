@@ -26,23 +26,34 @@ from cosim_experiments.monolithic import simulate_monolithic
 
 from .ecos_master import EcosChild
 
-__all__ = ["PEERS", "compare_peers", "ecos_trajectory_check", "pinned", "summary"]
+__all__ = ["PEERS", "compare_peers", "ecos_trajectory_check", "paired_ratio", "pinned", "summary"]
 
 #: Peers in table order, with their labels.
 PEERS = {
     "master": "our master (compiled loop, Gauss-Seidel), setup included",
+    "ecos_one_core": "Ecos (ecospy), one core",
+    "monolithic": "the same models in one process, no FMI: the floor",
     "master_multirate": "our master, the controller stepping every 0.5 s",
     "master_python_loop": "our master, Python loop (the fallback without gcc)",
-    "ecos_one_core": "Ecos (ecospy), one core",
     "ecos_default": "Ecos, its default thread pool",
     "libcosim": "libcosim (libcosimpy)",
     "fmpy_simulate_ssp": "fmpy.ssp.simulate_ssp",
-    "monolithic": "the same models in one process, no FMI: the floor",
 }
 
 
 def summary(times: Sequence[float]) -> Dict[str, object]:
     return {"median": statistics.median(times), "min": min(times), "max": max(times), "runs": list(times)}
+
+
+def paired_ratio(numerator: Sequence[float], denominator: Sequence[float]) -> float:
+    """The median over repetitions of ``numerator[i] / denominator[i]`` (the runs of the same repetitions).
+
+    Both peers of a pair ran in the same repetition, seconds apart, so a
+    machine that slows down or speeds up between repetitions (a shared host)
+    changes both alike; a ratio of the two medians would mix repetitions.
+    """
+    pairs = min(len(numerator), len(denominator))
+    return statistics.median(numerator[i] / denominator[i] for i in range(pairs))
 
 
 @contextmanager
@@ -126,6 +137,9 @@ def compare_peers(ssp_path, repetitions: int, stop_time: float, step_size: float
                 results[key] = {"skipped": child.unavailable}
             else:
                 runners[key] = lambda child=child: child.time(stop_time)
+        # each repetition runs the peers in table order, Ecos right after ours: a ratio is taken within
+        # a repetition (see paired_ratio), over seconds apart rather than across the whole benchmark
+        runners = {key: runners[key] for key in PEERS if key in runners}
         times: Dict[str, list] = {key: [] for key in runners}
         parts: Dict[str, list] = {key: [] for key in [*children, "master"]}
         with pinned([cpu]):

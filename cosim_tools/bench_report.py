@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Dict, List, Optional
 
-from .bench_peers import PEERS
+from .bench_peers import PEERS, paired_ratio
 
 __all__ = ["markdown", "targets"]
 
@@ -14,8 +14,8 @@ def _ms(seconds: float) -> str:
 
 def _ratio(results: dict, numerator: str, denominator: str) -> Optional[float]:
     peers = results["peers"]
-    if "median" in peers.get(numerator, {}) and "median" in peers.get(denominator, {}):
-        return peers[numerator]["median"] / peers[denominator]["median"]
+    if "runs" in peers.get(numerator, {}) and "runs" in peers.get(denominator, {}):
+        return paired_ratio(peers[numerator]["runs"], peers[denominator]["runs"])
     return None
 
 
@@ -44,7 +44,7 @@ def targets(results: dict) -> List[Dict[str, object]]:
 
 
 def _peers(results: dict) -> List[str]:
-    peers, ours = results["peers"], results["peers"]["master"]["median"]
+    peers = results["peers"]
     lines = ["| on the same .ssp, one core | median [s] | spread over runs [s] | ratio to ours | stepping alone [s] |",
              "|---|---|---|---|---|"]
     for key, label in PEERS.items():
@@ -56,7 +56,7 @@ def _peers(results: dict) -> List[str]:
             continue
         step = f"{entry['step']:.3f}" if "step" in entry else ""
         lines.append(f"| {label} | {entry['median']:.3f} | {entry['min']:.3f}–{entry['max']:.3f} "
-                     f"({len(entry['runs'])} runs) | {entry['median'] / ours:.2f} | {step} |")
+                     f"({len(entry['runs'])} runs) | {_ratio(results, key, 'master'):.2f} | {step} |")
     return lines
 
 
@@ -129,7 +129,8 @@ def markdown(results: dict) -> str:
              f"{', '.join(f'{v:.2f}' for v in machine['load_average_at_end'])} at the end. "
              f"Median of {results['repetitions']} repetitions (libcosim, simulate_ssp and Ecos's default pool: "
              f"at most 3), alternating, after one untimed round; {results['stop_time']:g} s of fine pointing at "
-             f"{results['step_size']} s; the comparisons pinned to CPU {results['cpu']}.", ""]
+             f"{results['step_size']} s; the comparisons pinned to CPU {results['cpu']}. A ratio is the median "
+             "of the ratios within each repetition.", ""]
     lines += _peers(results)
     lines += ["", "| target | measured | bound | met |", "|---|---|---|---|"]
     for row in targets(results):
