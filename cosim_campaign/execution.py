@@ -28,6 +28,7 @@ class RunOutcome:
     metrics: Dict[str, float]
     wall_time: float
     failure: Dict[str, object] = field(default_factory=dict)  # an FMU failure's fields (FmuError.fields)
+    step_time: float = math.nan  # of the run's stepping loop alone [s]; NaN when it failed
 
 
 _worker_files: Dict[str, Path] = {}
@@ -76,7 +77,8 @@ def execute_run(ssp_bytes: bytes, spec: RunSpec) -> RunOutcome:
                                                    algorithm=spec.algorithm)
         sample_period = float(result.parameters.get(SAMPLE_PERIOD, 0.5))
         metrics = compute_metrics(result.data, sample_period, spec.metrics)
-        return RunOutcome(spec.key, "ok", "", metrics, wallclock.perf_counter() - started)
+        return RunOutcome(spec.key, "ok", "", metrics, wallclock.perf_counter() - started,
+                          step_time=result.step_time)
     except Exception as error:  # an FMU failure belongs in the table, the campaign goes on
         failure = error.fields() if isinstance(error, FmuError) else {}
         return RunOutcome(spec.key, "failed", one_line(error, path), {}, wallclock.perf_counter() - started, failure)

@@ -91,7 +91,7 @@ def _run(campaign: Campaign, ssp_bytes: bytes, specs: List[RunSpec], backend, pr
         record = {"key": spec.key, "run": spec.run, "status": outcome.status, "attempts": attempts[spec.key],
                   "error": outcome.error or first_errors.get(spec.key, ""), "failure": outcome.failure,
                   "metrics": outcome.metrics,
-                  "wall_time": outcome.wall_time}
+                  "wall_time": outcome.wall_time, "step_time": outcome.step_time}
         journal.append(record)
         records[spec.key] = record
         failures[0] += outcome.status != "ok"

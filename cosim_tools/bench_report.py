@@ -140,12 +140,15 @@ def markdown(results: dict) -> str:
     lines += [""] + _ecos_check(results["ecos_check"]) + [""] + _startup(results)
     throughput = results["throughput"]
     lines += ["", f"Campaign throughput ({throughput['runs']} runs of {throughput['stop_time']:g} s, local workers, "
-              f"start-up included; one run's stepping alone: {throughput['stepping_seconds']:.3f} s, so "
+              f"start-up included; one run's stepping alone, the median of the stepping loops of its runs as "
+              f"timed in the workers: {throughput['stepping_seconds']:.3f} s, so "
               f"{1 / throughput['stepping_seconds']:.2f} runs/s at most per worker):", "",
-              "| workers | runs/s | per worker × stepping time | speed-up | same table |", "|---|---|---|---|---|"]
+              "| workers | runs/s | stepping of one of its runs [s] | per worker × stepping time | speed-up | "
+              "same table |", "|---|---|---|---|---|---|"]
     for count, row in throughput["by_workers"].items():
-        lines.append(f"| {count} | {row['runs_per_second']:.2f} | {row['per_worker_over_stepping_rate']:.2f} | "
-                     f"{throughput['speedup'][count]:.2f} | {'yes' if row['same_table'] else 'NO'} |")
+        lines.append(f"| {count} | {row['runs_per_second']:.2f} | {row['stepping_seconds']:.3f} | "
+                     f"{row['per_worker_over_stepping_rate']:.2f} | {throughput['speedup'][count]:.2f} | "
+                     f"{'yes' if row['same_table'] else 'NO'} |")
     lines += _scaling(results)
     accuracy = results["accuracy"]
     lines += ["", f"Accuracy of the {accuracy['step_size']} s step (no sensor noise, against the monolithic "
