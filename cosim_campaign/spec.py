@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import math
 import sys
@@ -207,11 +206,8 @@ def load_campaign(path) -> Campaign:
         _fail(here, "'metrics' must be a non-empty list of metric names")
     for metric in metrics:
         if metric_unit(metric) is None:
-            close = difflib.get_close_matches(metric, RUN_METRICS, n=3)
-            _fail(here, f"unknown metric '{metric}' ("
-                        + (f"did you mean {', '.join(repr(c) for c in close)}? " if close else "")
-                        + f"known: {', '.join(RUN_METRICS)}, and {', '.join(WINDOW_METRICS)} over a window as "
-                          "e.g. qbar_rms_200_500)")
+            _fail(here, f"unknown metric '{metric}'{ssp.suggest(metric, RUN_METRICS)}; over a window: "
+                        f"{', '.join(WINDOW_METRICS)}, as e.g. qbar_rms_200_500")
     seeds = settings.get("seeds", [])
     if not isinstance(seeds, list) or not all(isinstance(s, str) for s in seeds):
         _fail(here, "'seeds' must be a list of component.variable names")
