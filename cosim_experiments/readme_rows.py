@@ -14,7 +14,7 @@ from typing import Dict, List
 from .findings import TITLES
 from .markdown import cell, number
 
-__all__ = ['BEGIN', 'END', 'EXPERIMENTS', 'rows', 'update_readme']
+__all__ = ['BEGIN', 'END', 'EXPERIMENTS', 'command', 'replace_section', 'rows', 'update_readme']
 
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN = "<!-- paper rows: generated from reports/paper_comparison.json by python -m cosim_experiments.readme_rows -->"
@@ -40,29 +40,35 @@ def rows(records: List[Dict[str, object]]) -> List[str]:
     return lines
 
 
-def update_readme(readme: Path = ROOT / "README.md", comparison: Path = ROOT / "reports" / "paper_comparison.json",
-                  check: bool = False) -> bool:
-    """Rewrite (or with ``check`` compare) the rows between :data:`BEGIN` and :data:`END`; True when current."""
+def replace_section(readme: Path, begin: str, end: str, lines: List[str], check: bool = False) -> bool:
+    """Rewrite (or with ``check`` compare) the text of ``readme`` between ``begin`` and ``end``; True when current."""
     text = readme.read_text(encoding="utf-8")
-    start, stop = text.index(BEGIN) + len(BEGIN), text.index(END)
-    table = "\n" + "\n".join(rows(json.loads(comparison.read_text(encoding="utf-8")))) + "\n"
+    start, stop = text.index(begin) + len(begin), text.index(end)
+    table = "\n" + "\n".join(lines) + "\n"
     current = text[start:stop] == table
     if not check and not current:
         readme.write_text(text[:start] + table + text[stop:], encoding="utf-8")
     return current
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def command(argv, description: str, update, module: str) -> int:
+    """The command line of a README generator: ``update(check=...)``, and with ``--check`` exit 1 when stale."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--check", action="store_true", help="exit 1 if the README's rows are not current")
     arguments = parser.parse_args(argv)
-    current = update_readme(check=arguments.check)
+    current = update(check=arguments.check)
     if arguments.check and not current:
-        print("README.md: the paper rows are not current; run python -m cosim_experiments.readme_rows",
-              file=sys.stderr)
+        print(f"README.md: rows are not current; run python -m {module}", file=sys.stderr)
         return 1
     return 0
 
 
+def update_readme(readme: Path = ROOT / "README.md", comparison: Path = ROOT / "reports" / "paper_comparison.json",
+                  check: bool = False) -> bool:
+    """Rewrite (or with ``check`` compare) the rows between :data:`BEGIN` and :data:`END`; True when current."""
+    records = json.loads(comparison.read_text(encoding="utf-8"))
+    return replace_section(readme, BEGIN, END, rows(records), check)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(command(None, __doc__.splitlines()[0], update_readme, "cosim_experiments.readme_rows"))

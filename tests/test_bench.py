@@ -31,3 +31,23 @@ def test_quick_benchmark_runs_every_peer_or_says_why(ssp_path, tmp_path, capsys)
     assert {"set_real_8_ns", "get_real_8_ns", "do_step_ns"} <= set(results["boundary"]["ours"])
     assert results["soak"]["missed_samples"] == 0
     assert "| target | measured | bound | met |" in table and "ratio to ours" in capsys.readouterr().out
+
+
+def test_paired_ratio_pairs_runs_of_the_same_repetition():
+    from cosim_tools.bench_peers import paired_ratio
+
+    # a machine twice as slow in the second repetition slows both peers: the pairs still say 0.5
+    assert paired_ratio([1.0, 2.0, 1.0], [2.0, 4.0, 2.0]) == 0.5
+    # a peer that ran fewer repetitions pairs with the same first ones
+    assert paired_ratio([1.0, 3.0, 9.0], [2.0, 3.0]) == 0.75
+
+
+def test_readme_performance_rows_are_the_committed_runs():
+    from cosim_tools import bench_readme
+    from cosim_tools.bench_report import targets
+
+    assert bench_readme.update_readme(check=True), "run python -m cosim_tools.bench_readme"
+    run = json.loads((bench_readme.ROOT / "bench" / bench_readme.RUNS[0]).read_text())
+    table = "\n".join(bench_readme.rows([run]))
+    for row in targets(run):
+        assert f"| {row['what']} |" in table
