@@ -57,7 +57,8 @@ class LocalBackend:
     milliseconds, not the seconds of importing numpy and scipy); elsewhere
     they are spawned.
 
-    At most two runs per worker are in flight.  A worker that dies takes the pool
+    At most ``workers`` runs are in flight (one per worker: a worker that dies is then known to
+    have died in its run, which the journal charges).  A worker that dies takes the pool
     down with every run in it; those runs are then run again one at a time,
     uncharged, so that only the run that kills its worker alone is charged
     (recorded as failed, retried once).
@@ -71,9 +72,6 @@ class LocalBackend:
 
     def __init__(self, workers: Optional[int] = None, task: Task = execute_run, on_lost: OnLost = lost_outcome):
         self.workers = _worker_count(workers)
-        # two runs per worker: the next is queued while one steps, so a worker never waits for
-        # this process to take a result and send it work
-        self.in_flight = 2 * self.workers
         self.task = task
         self.on_lost = on_lost
 
@@ -110,7 +108,7 @@ class LocalBackend:
         pool = self._pool()
         try:
             while queue or suspects or running:
-                source, limit = (suspects, 1) if suspects else (queue, self.in_flight)
+                source, limit = (suspects, 1) if suspects else (queue, self.workers)
                 self._submit(pool, source, limit, running, ssp_bytes)
                 if not running:
                     pool.shutdown(wait=True, cancel_futures=True)
@@ -127,7 +125,7 @@ class LocalBackend:
                 if not (lost or suspects):
                     # the freed workers start their next runs before this process journals the
                     # finished ones (an fsync each), instead of waiting for it
-                    self._submit(pool, queue, self.in_flight, running, ssp_bytes)
+                    self._submit(pool, queue, self.workers, running, ssp_bytes)
                 for spec, outcome in finished:
                     if handle(spec, outcome):
                         queue.append(spec)
