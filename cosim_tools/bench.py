@@ -130,7 +130,7 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False
     results["startup"] = startup_costs(ssp_path, [cpu], stop)
     plan = load_campaign(THROUGHPUT_CAMPAIGN)
     plan = replace(plan, runs=4) if quick else plan
-    results["throughput"] = throughput(plan, ssp_path)
+    results["throughput"] = throughput(plan, ssp_path, rounds=1 if quick else 3)
     results["scaling"] = scaling(ssp_path, 1 if quick else min(repetitions, 3), cpu,
                                  durations=(10.0, 50.0) if quick else (100.0, 500.0, 1000.0, 5000.0),
                                  loops=(1, 2) if quick else (1, 2, 4, 8), loop_stop_time=stop)

@@ -45,38 +45,49 @@ def benchmark(campaign: Campaign, ssp_path, local_workers: Sequence[int] = (1, 2
     return rows
 
 
-def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2)) -> Dict[str, object]:
+def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
+               rounds: int = 3) -> Dict[str, object]:
     """Runs per second per worker against the inverse of one run's stepping time alone, and the gain of workers.
 
     The campaign runs whole on each number of local workers, from scratch
     in a temporary folder, worker start-up included, after an untimed
-    two-run campaign that starts the pool's fork server (once per process).
+    two-run campaign that starts the pool's fork server (once per process);
+    the numbers of workers alternate over ``rounds`` rounds, and each figure
+    is the median over the rounds (a speed-up: of the ratios within a round).
     One run's stepping time alone is the median of the stepping loops of
     that campaign's own runs (each timed in its worker, without setup): the
     same runs under the same machine load as the runs per second.
     """
-    result: Dict[str, object] = {"stop_time": campaign.stop_time, "runs": 0, "by_workers": {}, "speedup": {}}
+    result: Dict[str, object] = {"stop_time": campaign.stop_time, "runs": 0, "rounds": rounds, "by_workers": {},
+                                 "speedup": {}}
+    measured: Dict[int, List[Dict[str, float]]] = {count: [] for count in workers}
     stepping: List[float] = []
+    same = {count: True for count in workers}
     with tempfile.TemporaryDirectory(prefix="cosim_throughput_") as folder:
         run_campaign(replace(campaign, runs=2, output=Path(folder) / "warm-up"), ssp_path, LocalBackend(1),
                      progress=False, plots=False)
         reference = None
-        for count in workers:
-            output = Path(folder) / str(count)
-            run = run_campaign(replace(campaign, output=output), ssp_path, LocalBackend(count),
-                               progress=False, plots=False)
-            steps = [record["step_time"] for record in read_journal(output / JOURNAL).values()
-                     if record["status"] == "ok"]
-            stepping += steps
-            reference = reference if reference is not None else run.table
-            result["runs"] = run.executed
-            result["by_workers"][str(count)] = {
-                "runs_per_second": run.executed / run.elapsed, "seconds": run.elapsed,
-                "same_table": _same_rows(run.table, reference), "stepping_seconds": statistics.median(steps),
-                "per_worker_over_stepping_rate": run.executed / run.elapsed / count * statistics.median(steps)}
-    one = result["by_workers"][str(workers[0])]["runs_per_second"]
-    for count, row in result["by_workers"].items():
-        result["speedup"][count] = row["runs_per_second"] / one
+        for round_number in range(rounds):
+            for count in workers:
+                output = Path(folder) / f"{round_number}-{count}"
+                run = run_campaign(replace(campaign, output=output), ssp_path, LocalBackend(count),
+                                   progress=False, plots=False)
+                steps = [record["step_time"] for record in read_journal(output / JOURNAL).values()
+                         if record["status"] == "ok"]
+                stepping += steps
+                reference = reference if reference is not None else run.table
+                same[count] = same[count] and _same_rows(run.table, reference)
+                result["runs"] = run.executed
+                measured[count].append({"runs_per_second": run.executed / run.elapsed, "seconds": run.elapsed,
+                                        "stepping_seconds": statistics.median(steps)})
+    first = measured[workers[0]]
+    for count, rows in measured.items():
+        result["by_workers"][str(count)] = {
+            **{key: statistics.median(row[key] for row in rows) for key in rows[0]},
+            "per_worker_over_stepping_rate": statistics.median(
+                row["runs_per_second"] / count * row["stepping_seconds"] for row in rows),
+            "same_table": same[count], "rounds": rows}
+        result["speedup"][str(count)] = statistics.median(
+            row["runs_per_second"] / base["runs_per_second"] for row, base in zip(rows, first))
     result["stepping_seconds"] = statistics.median(stepping)
-    result["stepping_runs"] = stepping
     return result
