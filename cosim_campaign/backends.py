@@ -37,9 +37,19 @@ def _worker_count(workers: Optional[int]) -> int:
     return workers
 
 
-def _start_worker() -> None:
+_worker_ssp = b""  # a local worker's copy of the campaign's .ssp bytes, sent once when it starts
+
+
+def _start_worker(ssp_bytes: bytes) -> None:
     """A local worker: Ctrl-C in a terminal reaches it too, but it is the campaign's process that stops it."""
+    global _worker_ssp
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _worker_ssp = ssp_bytes
+
+
+def _in_worker(task: Task, item):
+    """``task`` on the worker's .ssp bytes: a run's message carries the item, not the whole archive."""
+    return task(_worker_ssp, item)
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
@@ -78,20 +88,21 @@ class LocalBackend:
     def describe(self) -> str:
         return f"{self.workers} local worker process{'es' if self.workers > 1 else ''}"
 
-    def _pool(self) -> ProcessPoolExecutor:
+    def _pool(self, ssp_bytes: bytes) -> ProcessPoolExecutor:
         if "forkserver" in multiprocessing.get_all_start_methods():
             context = multiprocessing.get_context("forkserver")
             context.set_forkserver_preload(["cosim_campaign.execution", "cosim.simulation"])
         else:
             context = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker)
+        return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
+                                   initargs=(ssp_bytes,))
 
-    def _submit(self, pool, source: deque, limit: int, running: dict, ssp_bytes: bytes) -> None:
+    def _submit(self, pool, source: deque, limit: int, running: dict) -> None:
         """Submit items of ``source`` until ``limit`` are running."""
         while source and len(running) < limit:
             spec = source.popleft()
             try:
-                running[pool.submit(self.task, ssp_bytes, spec)] = spec
+                running[pool.submit(_in_worker, self.task, spec)] = spec
             except BrokenProcessPool:  # a worker died after its last run: this one never started
                 source.appendleft(spec)
                 break
@@ -105,14 +116,14 @@ class LocalBackend:
         """
         queue, suspects = deque(specs), deque()  # suspects were in a pool that died: each runs alone
         running = {}
-        pool = self._pool()
+        pool = self._pool(ssp_bytes)
         try:
             while queue or suspects or running:
                 source, limit = (suspects, 1) if suspects else (queue, self.workers)
-                self._submit(pool, source, limit, running, ssp_bytes)
+                self._submit(pool, source, limit, running)
                 if not running:
                     pool.shutdown(wait=True, cancel_futures=True)
-                    pool = self._pool()
+                    pool = self._pool(ssp_bytes)
                     continue
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 finished, lost = [], []
@@ -125,7 +136,7 @@ class LocalBackend:
                 if not (lost or suspects):
                     # the freed workers start their next runs before this process journals the
                     # finished ones (an fsync each), instead of waiting for it
-                    self._submit(pool, queue, self.workers, running, ssp_bytes)
+                    self._submit(pool, queue, self.workers, running)
                 for spec, outcome in finished:
                     if handle(spec, outcome):
                         queue.append(spec)
@@ -134,7 +145,7 @@ class LocalBackend:
                 lost += running.values()  # every run still in the dead pool is lost with it
                 running.clear()
                 pool.shutdown(wait=True, cancel_futures=True)
-                pool = self._pool()
+                pool = self._pool(ssp_bytes)
                 if len(lost) > 1:
                     suspects.extend(lost)
                 elif handle(lost[0], self.on_lost(lost[0], RuntimeError("a worker process died"))):

@@ -9,7 +9,7 @@ import warnings
 import time as wallclock
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict
+from typing import Dict, List, Optional, Tuple
 
 from cosim.errors import CosimError, CosimWarning, FmuError
 from cosim.scratch import process_folder
@@ -35,6 +35,7 @@ _worker_files: Dict[str, Path] = {}
 
 
 _worker_lock = threading.Lock()
+_last_file: List[Optional[Tuple[bytes, Path]]] = [None]  # the bytes of the last call and their file
 
 
 def ssp_file(ssp_bytes: bytes) -> Path:
@@ -43,13 +44,18 @@ def ssp_file(ssp_bytes: bytes) -> Path:
     It lives in the process's temporary folder (:func:`cosim.scratch.process_folder`), which goes when
     the worker process ends.
     """
-    digest = hashlib.sha256(ssp_bytes).hexdigest()
     with _worker_lock:  # a Dask worker may run several threads
+        last = _last_file[0]
+        if last is not None and last[0] is ssp_bytes and last[1].is_file():  # a worker's bytes, every run
+            return last[1]
+    digest = hashlib.sha256(ssp_bytes).hexdigest()
+    with _worker_lock:
         path = _worker_files.get(digest)
         if path is None or not path.is_file():
             path = process_folder() / f"{digest}.ssp"
             path.write_bytes(ssp_bytes)
             _worker_files[digest] = path
+        _last_file[0] = (ssp_bytes, path)  # the bytes object held, so that its identity stays its own
         return path
 
 

@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Dict, List, Sequence
 
+from cosim.errors import CosimError
 from cosim_campaign.backends import DaskBackend, LocalBackend
 from cosim_campaign.journal import JOURNAL, read_journal
 from cosim_campaign.output import cell
@@ -72,8 +73,11 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
                 output = Path(folder) / f"{round_number}-{count}"
                 run = run_campaign(replace(campaign, output=output), ssp_path, LocalBackend(count),
                                    progress=False, plots=False)
-                steps = [record["step_time"] for record in read_journal(output / JOURNAL).values()
-                         if record["status"] == "ok"]
+                records = read_journal(output / JOURNAL).values()
+                steps = [record["step_time"] for record in records if record["status"] == "ok"]
+                if not steps:
+                    raise CosimError(f"throughput: no run of the campaign on {count} workers succeeded "
+                                     f"({next(iter(records))['error'] if records else 'none ran'})")
                 stepping += steps
                 reference = reference if reference is not None else run.table
                 same[count] = same[count] and _same_rows(run.table, reference)
