@@ -55,9 +55,12 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
     two-run campaign that starts the pool's fork server (once per process);
     the numbers of workers alternate over ``rounds`` rounds, and each figure
     is the median over the rounds (a speed-up: of the ratios within a round).
-    One run's stepping time alone is the median of the stepping loops of
+    One run's stepping time alone is the mean of the stepping loops of
     that campaign's own runs (each timed in its worker, without setup): the
-    same runs under the same machine load as the runs per second.
+    same runs under the same machine load as the runs per second, so that
+    runs/s per worker times it is the share of the workers' time spent
+    stepping (a median would leave out of the reference the slow steps the
+    elapsed time holds).
     """
     result: Dict[str, object] = {"stop_time": campaign.stop_time, "runs": 0, "rounds": rounds, "by_workers": {},
                                  "speedup": {}}
@@ -83,7 +86,7 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
                 same[count] = same[count] and _same_rows(run.table, reference)
                 result["runs"] = run.executed
                 measured[count].append({"runs_per_second": run.executed / run.elapsed, "seconds": run.elapsed,
-                                        "stepping_seconds": statistics.median(steps)})
+                                        "stepping_seconds": statistics.fmean(steps)})
     first = measured[workers[0]]
     for count, rows in measured.items():
         result["by_workers"][str(count)] = {
@@ -93,5 +96,5 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
             "same_table": same[count], "rounds": rows}
         result["speedup"][str(count)] = statistics.median(
             row["runs_per_second"] / base["runs_per_second"] for row, base in zip(rows, first))
-    result["stepping_seconds"] = statistics.median(stepping)
+    result["stepping_seconds"] = statistics.fmean(stepping)
     return result

@@ -140,7 +140,7 @@ def markdown(results: dict) -> str:
     lines += [""] + _ecos_check(results["ecos_check"]) + [""] + _startup(results)
     throughput = results["throughput"]
     lines += ["", f"Campaign throughput ({throughput['runs']} runs of {throughput['stop_time']:g} s, local workers, "
-              f"start-up included, medians of {throughput['rounds']} alternating rounds; one run's stepping alone, the median of the stepping loops of its runs as "
+              f"start-up included, medians of {throughput['rounds']} alternating rounds; one run's stepping alone, the mean of the stepping loops of its runs as "
               f"timed in the workers: {throughput['stepping_seconds']:.3f} s, so "
               f"{1 / throughput['stepping_seconds']:.2f} runs/s at most per worker):", "",
               "| workers | runs/s | stepping of one of its runs [s] | per worker × stepping time | speed-up | "
