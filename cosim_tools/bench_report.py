@@ -140,14 +140,18 @@ def markdown(results: dict) -> str:
     lines += [""] + _ecos_check(results["ecos_check"]) + [""] + _startup(results)
     throughput = results["throughput"]
     lines += ["", f"Campaign throughput ({throughput['runs']} runs of {throughput['stop_time']:g} s, local workers, "
-              f"start-up included, medians of {throughput['rounds']} alternating rounds; one run's stepping alone, the mean of the stepping loops of its runs as "
-              f"timed in the workers: {throughput['stepping_seconds']:.3f} s, so "
-              f"{1 / throughput['stepping_seconds']:.2f} runs/s at most per worker):", "",
+              f"start-up included, medians of {throughput['rounds']} alternating rounds; one run's stepping alone, "
+              f"the mean of the stepping loops of its runs as timed in the workers: "
+              f"{throughput['stepping_seconds']:.3f} s, so {1 / throughput['stepping_seconds']:.2f} runs/s at most "
+              "per worker). The speed-up at equal stepping speed is the workers' count times their share of time "
+              "stepping over one worker's: what the pool gives, whatever the host's speed did between rounds:", "",
               "| workers | runs/s | stepping of one of its runs [s] | per worker × stepping time | speed-up | "
-              "same table |", "|---|---|---|---|---|---|"]
+              "at equal stepping speed | same table |", "|---|---|---|---|---|---|---|"]
+    one = throughput["by_workers"][min(throughput["by_workers"], key=int)]["per_worker_over_stepping_rate"]
     for count, row in throughput["by_workers"].items():
         lines.append(f"| {count} | {row['runs_per_second']:.2f} | {row['stepping_seconds']:.3f} | "
                      f"{row['per_worker_over_stepping_rate']:.2f} | {throughput['speedup'][count]:.2f} | "
+                     f"{int(count) * row['per_worker_over_stepping_rate'] / one:.2f} | "
                      f"{'yes' if row['same_table'] else 'NO'} |")
     lines += _scaling(results)
     accuracy = results["accuracy"]
