@@ -158,6 +158,25 @@ def test_a_saved_state_restores_the_run_bit_for_bit(vehicle):
     assert first == again and all(first)
 
 
+def test_outputs_stay_put_until_initialization_and_again_from_a_state_saved_before_it(vehicle):
+    # the native layer reads an output off the model once there is one, else the slave's own value
+    # (the outputs are calculated: the modelDescription gives them no start)
+    outputs = [v.name for v in vehicle.description.modelVariables if v.causality == "output" and v.type == "Real"]
+    start = {name: vehicle.get_real(name) for name in outputs}
+    assert outputs and set(start.values()) == {0.0}
+    before = vehicle.fmu.getFMUstate()
+    assert vehicle.initialize() == OK and vehicle.set_real("attach_point", 1e-4) == OK
+    for k in range(10):
+        assert vehicle.step(k * 0.05) == OK
+    stepped = {name: vehicle.get_real(name) for name in start}
+    assert stepped != start
+    saved = vehicle.fmu.getFMUstate()
+    vehicle.fmu.setFMUstate(before)
+    assert {name: vehicle.get_real(name) for name in start} == start
+    vehicle.fmu.setFMUstate(saved)
+    assert {name: vehicle.get_real(name) for name in start} == stepped
+
+
 def test_reset_returns_to_the_start_values(vehicle):
     assert vehicle.set_real("mass", 7.0) == OK
     assert vehicle.initialize() == OK
