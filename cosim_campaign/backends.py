@@ -52,6 +52,11 @@ def _in_worker(task: Task, item):
     return task(_worker_ssp, item)
 
 
+def _ready() -> bool:
+    """A new pool's first task: its workers can start (a run that kills its worker is another matter)."""
+    return True
+
+
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
     # the pool has no public way to stop a worker in the middle of a task before Python 3.14
     for process in list((getattr(pool, "_processes", None) or {}).values()):
@@ -94,8 +99,17 @@ class LocalBackend:
             context.set_forkserver_preload(["cosim_campaign.execution", "cosim.simulation"])
         else:
             context = multiprocessing.get_context("spawn")
-        return ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
+        pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
                                    initargs=(ssp_bytes,))
+        try:
+            pool.submit(_ready).result()
+        except (BrokenProcessPool, OSError):  # a worker died, or the fork server that starts them did
+            # without this every run would be charged with a worker that never started, one pool each
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise CosimError("the campaign's worker processes end as they start (their error is above); a script "
+                             "that starts a campaign must do so under `if __name__ == '__main__':`, since each "
+                             "worker imports it again") from None
+        return pool
 
     def _submit(self, pool, source: deque, limit: int, running: dict) -> None:
         """Submit items of ``source`` until ``limit`` are running."""

@@ -259,3 +259,34 @@ def test_shipped_examples_are_valid_campaigns(ssp_path, name):
     path = Path(__file__).resolve().parent.parent / "examples" / name
     plan = campaign.check_parameters(campaign.load_campaign(path), ssp_path)
     assert plan.ssp_path is None and plan.runs * len(plan.points) >= 40
+
+
+def test_a_script_without_the_main_guard_gets_one_line_not_a_failed_run_per_worker_start(ssp_path, tmp_path):
+    # from stdin (or a script without `if __name__ == "__main__":`) every worker dies as it starts,
+    # importing the script again; no run is charged with that
+    import subprocess
+    import sys
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "throughput.toml"
+    out = tmp_path / "out"
+    script = "\n".join([
+        "import sys",
+        "from dataclasses import replace",
+        "from pathlib import Path",
+        "from cosim.errors import CosimError",
+        "from cosim_campaign.backends import LocalBackend",
+        "from cosim_campaign.runner import run_campaign",
+        "from cosim_campaign.spec import load_campaign",
+        f"plan = replace(load_campaign(Path({str(example)!r})), runs=4, output=Path({str(out)!r}))",
+        "try:",
+        f"    run_campaign(plan, Path({str(ssp_path)!r}), LocalBackend(1), progress=False, plots=False)",
+        "except CosimError as error:",
+        "    print(error)",
+        "    sys.exit(2)",
+    ])
+    completed = subprocess.run([sys.executable, "-"], input=script, capture_output=True, text=True, timeout=300,
+                               cwd=tmp_path)
+    assert completed.returncode == 2, completed.stderr[-2000:]
+    assert completed.stdout.count("\n") == 1
+    assert "must do so under `if __name__ == '__main__':`" in completed.stdout
+    assert campaign.read_journal(out / "runs.jsonl") == {}
