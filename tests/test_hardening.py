@@ -473,9 +473,12 @@ def _rows_are_a_prefix_of(path, reference):
 def test_sigint_and_sigterm_at_twenty_random_moments_end_in_interrupted(ssp_path, here, capsys, monkeypatch):
     arguments = _run(ssp_path, "--stop-time", "100")
     reference = simulate(ssp_path, stop_time=100).data
-    started = time.monotonic()
-    assert cli.main(arguments) == 0
-    duration = time.monotonic() - started
+    durations = []
+    for _ in range(3):  # the fastest of three: the moments below then fall inside a run, however the host drifts
+        started = time.monotonic()
+        assert cli.main(arguments) == 0
+        durations.append(time.monotonic() - started)
+    duration = min(durations)
     capsys.readouterr()
     late = []  # a signal that comes after the run must not end pytest
     previous = {number: signal.signal(number, lambda *a: late.append(a)) for number in (signal.SIGINT, signal.SIGTERM)}
