@@ -9,7 +9,7 @@ import warnings
 import time as wallclock
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 from cosim.errors import CosimError, CosimWarning, FmuError
 from cosim.scratch import process_folder
@@ -35,27 +35,28 @@ _worker_files: Dict[str, Path] = {}
 
 
 _worker_lock = threading.Lock()
-_last_file: List[Optional[Tuple[bytes, Path]]] = [None]  # the bytes of the last call and their file
+_last_file: Tuple[Optional[bytes], Optional[Path]] = (None, None)  # the bytes of the last call (held) and their file
 
 
 def ssp_file(ssp_bytes: bytes) -> Path:
     """This process's copy of an ``.ssp``, written once per content and reused by every later run.
 
     It lives in the process's temporary folder (:func:`cosim.scratch.process_folder`), which goes when
-    the worker process ends.
+    the worker process ends.  A worker passes the same bytes object to every run, which is known by
+    its identity without hashing it again.
     """
+    global _last_file
     with _worker_lock:  # a Dask worker may run several threads
-        last = _last_file[0]
-        if last is not None and last[0] is ssp_bytes and last[1].is_file():  # a worker's bytes, every run
-            return last[1]
-    digest = hashlib.sha256(ssp_bytes).hexdigest()
-    with _worker_lock:
+        known, path = _last_file
+        if known is ssp_bytes and path.is_file():
+            return path
+        digest = hashlib.sha256(ssp_bytes).hexdigest()
         path = _worker_files.get(digest)
         if path is None or not path.is_file():
             path = process_folder() / f"{digest}.ssp"
             path.write_bytes(ssp_bytes)
             _worker_files[digest] = path
-        _last_file[0] = (ssp_bytes, path)  # the bytes object held, so that its identity stays its own
+        _last_file = (ssp_bytes, path)
         return path
 
 

@@ -45,16 +45,15 @@ def rows(runs: Sequence[dict]) -> List[str]:
         if all("step" in run["peers"].get(key, {}) for run in runs):
             steps = " | ".join(f"{run['peers'][key]['step']:.3f}" for run in runs)
             lines.append(f"| … its stepping alone | {steps} | |")
-    for index, row in enumerate(targets(runs[0])):
+    for measured in zip(*(targets(run) for run in runs)):  # one target, as each run measured it
         cells = []
-        for run in runs:
-            measured = targets(run)[index]
-            value = "not measured" if measured["value"] is None else f"{measured['value']:.2f}"
-            cells.append(value if measured["met"] in (True, None) else f"**{value}**")
-        met = [targets(run)[index]["met"] for run in runs]
+        for row in measured:
+            value = "not measured" if row["value"] is None else f"{row['value']:.2f}"
+            cells.append(value if row["met"] in (True, None) else f"**{value}**")
+        met = [row["met"] for row in measured]
         verdict = "met" if all(met) else ("**not met**" if not any(met) else "met in " + " and ".join(
             f"`{name[:-5]}`" for name, ok in zip(RUNS, met) if ok))
-        lines.append(f"| {row['what']} | {' | '.join(cells)} | {row['bound']}: {verdict} |")
+        lines.append(f"| {measured[0]['what']} | {' | '.join(cells)} | {measured[0]['bound']}: {verdict} |")
     return lines
 
 
