@@ -29,3 +29,19 @@ def ssp_path(built) -> Path:
 @pytest.fixture(scope="session")
 def fmu_paths(built):
     return {Path(p).stem: Path(p) for p in built[0]}
+
+
+@pytest.fixture
+def kept_checkpoints(monkeypatch):
+    """Every checkpoint the runs of a test write, by tick: the bytes of each as saved, before the next replaces it."""
+    from cosim import checkpoint
+
+    kept = {}
+    save = checkpoint.save
+
+    def keep_every_checkpoint(path, taken):
+        save(path, taken)
+        kept[taken.tick] = Path(path).read_bytes()
+
+    monkeypatch.setattr(checkpoint, "save", keep_every_checkpoint)
+    return kept

@@ -3,12 +3,11 @@ import ctypes
 import math
 import random
 import struct
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cosim import checkpoint, compiled
+from cosim import compiled
 from cosim.errors import CosimError
 from cosim.observers import Observer
 from cosim.simulation import simulate
@@ -58,15 +57,8 @@ def test_the_streamed_csv_and_checkpoints_are_the_same_bytes(ssp_path, tmp_path,
     assert runs["compiled"][0].count(b"\n") == 402
 
 
-def test_a_resume_crosses_from_one_loop_to_the_other_bit_for_bit(ssp_path, tmp_path, monkeypatch):
-    kept = {}
-    save = checkpoint.save
-
-    def keep_every_checkpoint(path, taken):
-        save(path, taken)
-        kept[taken.tick] = Path(path).read_bytes()
-
-    monkeypatch.setattr(checkpoint, "save", keep_every_checkpoint)
+def test_a_resume_crosses_from_one_loop_to_the_other_bit_for_bit(ssp_path, tmp_path, monkeypatch, kept_checkpoints):
+    kept = kept_checkpoints
     options = dict(stop_time=20.0, overrides=["sensor.seed=3"])
     monkeypatch.setenv("COSIM_LOOP", "python")
     simulate(ssp_path, checkpoint=tmp_path / "run.ckpt", checkpoint_every=5.0, output=tmp_path / "python.csv",

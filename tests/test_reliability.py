@@ -407,15 +407,8 @@ def test_a_failed_run_keeps_its_partial_file_and_the_previous_output(ssp_path, t
     assert len(read_csv(partial_path(final))) >= 1
 
 
-def test_a_resumed_run_gives_the_same_results_bit_for_bit(ssp_path, tmp_path, monkeypatch):
-    kept = {}
-    save = checkpoint.save
-
-    def keep_every_checkpoint(path, taken):
-        save(path, taken)
-        kept[taken.tick] = Path(path).read_bytes()
-
-    monkeypatch.setattr(checkpoint, "save", keep_every_checkpoint)
+def test_a_resumed_run_gives_the_same_results_bit_for_bit(ssp_path, tmp_path, kept_checkpoints):
+    kept = kept_checkpoints
     options = dict(stop_time=30, overrides=["vehicle.disturbance_torque_psd=1e-9"])
     whole = simulate(ssp_path, checkpoint=tmp_path / "run.ckpt", checkpoint_every=7.5,
                      output=tmp_path / "whole.csv", **options)
