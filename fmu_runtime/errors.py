@@ -17,6 +17,10 @@ class InputError(ValueError):
     """A model input supplied at a ``step`` call is not a finite number."""
 
 
+class ResultError(ValueError):
+    """A step (or initialization) would give a non-finite or out-of-bounds result; the model is left as it was."""
+
+
 def _describe(value, unit):
     """Return ``value`` followed by its unit, for error messages."""
     return f"{value!r} {unit}" if unit else f"{value!r}"
@@ -72,6 +76,17 @@ def require_finite_input(name, value, unit=""):
     if not math.isfinite(number):
         raise InputError(f"{name} must be finite, got {_describe(value, unit)}")
     return number
+
+
+def require_finite_result(name, value, unit=""):
+    """Return ``value``; raise ResultError if the result ``name`` a step computed is NaN or infinite.
+
+    A model calls this on what it is about to commit, before changing any of its own state, so that a
+    refused step leaves the model exactly as it was (an FMI host may then restore a saved state or retry).
+    """
+    if math.isfinite(value):
+        return value
+    raise ResultError(f"{name} would be {_describe(value, unit)}: the inputs or the state are too extreme for the model")
 
 
 def require_step_size(step_size):
