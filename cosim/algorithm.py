@@ -1,16 +1,25 @@
-"""Fixed-step co-simulation algorithms: Gauss-Seidel and Jacobi.
+"""Fixed-step co-simulation algorithms, Gauss-Seidel and Jacobi, as stepping plans: their schedule as data.
 
 Time is counted in integer ticks of the base step ``h`` (time = ticks * h, no
-float accumulation).  A component may have its own step, a whole number of
-base steps; it steps on the ticks that are multiples of it.
+float accumulation).  A component may have its own step, a whole number
+``r`` of base steps; it steps on the ticks that are multiples of it, from
+``t = tick * h`` over ``r * h``.
+
+An algorithm is a :class:`StepPlan`: the operations of one tick in order,
+each done on the ticks its component is due.  The Python loop
+(:meth:`StepPlan.bind`) and the compiled one (:mod:`cosim.compiled`) both
+execute that plan, so an algorithm is written once.
 """
 from __future__ import annotations
 
-from typing import Dict, List
+from enum import IntEnum
+from typing import Callable, Dict, List, NamedTuple, Sequence, Tuple
 
 from .errors import CosimError
 from .ssp import suggest
 from .system import System
+
+__all__ = ["Action", "Operation", "StepPlan", "Algorithm", "GaussSeidel", "Jacobi", "ALGORITHMS", "step_ratios"]
 
 
 def step_ratios(system: System, base_step: float, component_steps: Dict[str, float]) -> Dict[str, int]:
@@ -28,53 +37,165 @@ def step_ratios(system: System, base_step: float, component_steps: Dict[str, flo
     return ratios
 
 
-class _FixedStep:
-    """The schedule both algorithms share: (slave, step ratio, its outgoing links), in stepping order."""
+class Action(IntEnum):
+    """What one operation of a plan does to its component; the numbers are ``stepping.c``'s too."""
+
+    SET_INPUTS = 0  # fmi2SetXXX of every input, from the component's input arrays
+    DO_STEP = 1  # fmi2DoStep from t = tick * h over its step r * h
+    GET_OUTPUTS = 2  # fmi2GetXXX of every output, into its output arrays
+    TRANSFER = 3  # copy its outputs along its outgoing connections into the input arrays of their targets
+
+
+class Operation(NamedTuple):
+    """One operation of a tick: ``action`` on ``component``, done only on the ticks that component is due."""
+
+    action: Action
+    component: str
+
+
+class StepPlan(NamedTuple):
+    """The schedule of a fixed-step algorithm as data: what one tick does, in order.
+
+    At tick ``n`` every operation whose component is due (``n % r == 0`` for
+    its step ratio ``r``) is done, in the order of ``operations``; a
+    ``DO_STEP`` steps its component from ``n * base_step`` over
+    ``r * base_step``.
+
+    Attributes
+    ----------
+    base_step : float
+        ``h`` [s].
+    ratios : tuple of (str, int)
+        Each component's step ratio ``r``, in the system's stepping order.
+    operations : tuple of Operation
+        One tick's operations, in order.
+    """
+
+    base_step: float
+    ratios: Tuple[Tuple[str, int], ...]
+    operations: Tuple[Operation, ...]
+
+    @classmethod
+    def of(cls, base_step: float, ratios: Dict[str, int], operations: Sequence[Operation]) -> "StepPlan":
+        """The plan, checked: every operation an :class:`Action` on a component of ``ratios``, every ratio >= 1.
+
+        Raises
+        ------
+        CosimError
+            When an operation has no known action or names a component without a ratio, or a ratio is not a
+            whole number of at least 1.
+        """
+        actions = {action.value: action for action in Action}
+        for number, (action, component) in enumerate(operations):
+            if action not in actions:
+                raise CosimError(f"step plan: operation {number} on '{component}' has action {action!r}, "
+                                 f"not one of {', '.join(a.name for a in Action)}")
+        operations = tuple(Operation(actions[action], component) for action, component in operations)
+        for name, ratio in ratios.items():
+            if not isinstance(ratio, int) or isinstance(ratio, bool) or ratio < 1:
+                raise CosimError(f"step plan: the step ratio of {name} is {ratio!r}, not a whole number >= 1")
+        for operation in operations:
+            if operation.component not in ratios:
+                raise CosimError(f"step plan: {Action(operation.action).name} names '{operation.component}', "
+                                 f"which has no step ratio{suggest(operation.component, ratios)}")
+        return cls(base_step, tuple(ratios.items()), operations)
+
+    def bind(self, system) -> Callable[[int], None]:
+        """The plan in Python over ``system``: a function that does the operations of one tick.
+
+        Each operation calls the slave's ``set_inputs()``, ``do_step(time,
+        step)`` or ``get_outputs()``, or the ``transfer()`` of each of its
+        outgoing links; the compiled loop makes the same FMI calls and copies.
+        """
+        ratios = dict(self.ratios)
+        base_step = self.base_step
+        bound = []  # (ratio, operation as a function of the time), in order
+        for action, name in self.operations:
+            slave, ratio = system.slaves[name], ratios[name]
+            if action == Action.SET_INPUTS:
+                run = _ignoring_time(slave.set_inputs)
+            elif action == Action.DO_STEP:
+                run = _stepping(slave.do_step, ratio * base_step)
+            elif action == Action.GET_OUTPUTS:
+                run = _ignoring_time(slave.get_outputs)
+            else:
+                run = _transferring([link.transfer for link in system.outgoing[name]])
+            bound.append((ratio, run))
+
+        def step(tick: int) -> None:
+            time = tick * base_step
+            for ratio, run in bound:
+                if tick % ratio == 0:
+                    run(time)
+
+        return step
+
+
+def _ignoring_time(call: Callable[[], None]) -> Callable[[float], None]:
+    return lambda time: call()
+
+
+def _stepping(do_step: Callable[[float, float], None], step_size: float) -> Callable[[float], None]:
+    return lambda time: do_step(time, step_size)
+
+
+def _transferring(transfers: List[Callable[[], None]]) -> Callable[[float], None]:
+    def transfer(time: float) -> None:
+        for link_transfer in transfers:
+            link_transfer()
+
+    return transfer
+
+
+class Algorithm:
+    """A fixed-step algorithm over ``system``: its :attr:`plan`, and ``step(tick)``, the plan's tick in Python.
+
+    A subclass gives :meth:`operations`, the order of one tick, and its
+    ``name``; the plan follows.  :class:`cosim.execution.Execution` executes
+    the plan, in C when it can (:mod:`cosim.compiled`), else through ``step``.
+    """
+
+    name = ""
 
     def __init__(self, system: System, base_step: float, ratios: Dict[str, int]):
         self.base_step = base_step
-        # also what the compiled loop (cosim.compiled) steps, in C, as step() does
-        self.schedule = [(slave, ratios[name], system.outgoing[name]) for name, slave in system.slaves.items()]
+        self.plan = StepPlan.of(base_step, {name: ratios[name] for name in system.slaves},
+                                self.operations(list(system.slaves)))
+        self.step = self.plan.bind(system)
+
+    @staticmethod
+    def operations(components: List[str]) -> List[Operation]:
+        """One tick's operations on ``components`` (in stepping order), in the order they are done."""
+        raise NotImplementedError
 
 
-class GaussSeidel(_FixedStep):
-    """Step the components one after another; each sees the newest outputs of the ones before it."""
+class GaussSeidel(Algorithm):
+    """Step the components one after another; each sees the newest outputs of the ones before it.
+
+    Per due component, in stepping order: set inputs, do step, get outputs, transfer.
+    """
 
     name = "gauss-seidel"
 
-    def step(self, tick: int) -> None:
-        time = tick * self.base_step
-        for slave, ratio, links in self.schedule:
-            if tick % ratio:
-                continue
-            # set inputs
-            slave.set_inputs()
-            # do step
-            slave.do_step(time, ratio * self.base_step)
-            # get outputs
-            slave.get_outputs()
-            # apply connections
-            for link in links:
-                link.transfer()
+    @staticmethod
+    def operations(components: List[str]) -> List[Operation]:
+        return [Operation(action, name) for name in components
+                for action in (Action.SET_INPUTS, Action.DO_STEP, Action.GET_OUTPUTS, Action.TRANSFER)]
 
 
-class Jacobi(_FixedStep):
-    """Step every due component from the same outputs, then exchange."""
+class Jacobi(Algorithm):
+    """Step every due component from the same outputs, then exchange.
+
+    Per due component: set inputs, do step, get outputs; then the transfers of every due component.
+    """
 
     name = "jacobi"
 
-    def step(self, tick: int) -> None:
-        time = tick * self.base_step
-        due: List = [entry for entry in self.schedule if tick % entry[1] == 0]
-        # set inputs, do step, get outputs
-        for slave, ratio, _ in due:
-            slave.set_inputs()
-            slave.do_step(time, ratio * self.base_step)
-            slave.get_outputs()
-        # apply connections
-        for _, _, links in due:
-            for link in links:
-                link.transfer()
+    @staticmethod
+    def operations(components: List[str]) -> List[Operation]:
+        return ([Operation(action, name) for name in components
+                 for action in (Action.SET_INPUTS, Action.DO_STEP, Action.GET_OUTPUTS)]
+                + [Operation(Action.TRANSFER, name) for name in components])
 
 
 ALGORITHMS = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}

@@ -1,15 +1,18 @@
 """The compiled stepping loop (``stepping.c``): compiled with gcc once per source and cached, driven through ctypes.
 
-:func:`compiled_loop` returns a :class:`CompiledLoop` that steps a system
-exactly as :class:`cosim.execution.Execution` does in Python with
-:class:`cosim.algorithm.GaussSeidel` or ``Jacobi`` and a
-:class:`cosim.recorder.Recorder` (the same FMI calls in the same order on the
-same arrays, the same recorded rows and CSV bytes; the tests compare both),
-or None when no compiler is available, ``COSIM_LOOP=python`` asks for the
-Python loop, or the algorithm is another one (a subclass, a patched step).
-The library is cached in ``$XDG_CACHE_HOME/tethered-pointing/master`` (``~/.cache/...``)
-under a hash of its source and flags, so a process pays for gcc only the
-first time.
+:func:`compiled_loop` returns a :class:`CompiledLoop` that executes an
+algorithm's :class:`cosim.algorithm.StepPlan` over a system of FMU instances
+exactly as :meth:`StepPlan.bind <cosim.algorithm.StepPlan.bind>` does in
+Python, and records the rows of an observer that offers its
+:meth:`~cosim.observers.Observer.row_layout` (the
+:class:`cosim.recorder.Recorder` of every output at every tick) as its
+``step_complete`` does: the same FMI calls in the same order on the same
+arrays, the same recorded rows and CSV bytes (the tests compare both).  It is
+None when no compiler is available, ``COSIM_LOOP=python`` asks for the Python
+loop, the library's layout is not the one mirrored here, or a component is no
+FMU instance.  The library is cached in
+``$XDG_CACHE_HOME/tethered-pointing/master`` (``~/.cache/...``) under a hash
+of its source and flags, so a process pays for gcc only the first time.
 """
 from __future__ import annotations
 
@@ -20,16 +23,16 @@ import os
 import shutil
 import subprocess
 import tempfile
-from ctypes import POINTER, Structure, c_char, c_double, c_int, c_longlong, c_size_t, c_uint, c_void_p
+from ctypes import POINTER, Structure, c_char, c_char_p, c_double, c_int, c_longlong, c_size_t, c_uint, c_void_p
 from pathlib import Path
-from typing import Optional
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .algorithm import GaussSeidel, Jacobi
+from .algorithm import Action, StepPlan
 from .instance import Slave
 
-__all__ = ["SOURCE", "CompiledLoop", "compiled_loop", "unavailable_reason"]
+__all__ = ["SOURCE", "CompiledLoop", "compiled_loop", "layout_mismatch", "mirrored_layout", "unavailable_reason"]
 
 SOURCE = Path(__file__).with_name("stepping.c")
 COMPILER = "gcc"
@@ -38,8 +41,10 @@ FLAGS = ("-std=gnu11", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", 
 # even when the FMUs are native code that never gives it up (one call costs about a microsecond)
 CHUNK = 1024
 _KIND = {"Real": 0, "Integer": 1, "Boolean": 2}
-_FAILED_SET, _FAILED_DO_STEP, _FAILED_GET, _FAILED_WRITE = range(4)
+_NOT_FAILED, _WRITE_FAILED = -1, -2
 
+
+# the mirror of stepping.c's structs, checked against its cosim_layout() when the library is loaded
 
 class _Call(Structure):
     _fields_ = [("function", c_void_p), ("references", POINTER(c_uint)), ("count", c_size_t), ("values", c_void_p)]
@@ -52,7 +57,11 @@ class _Copy(Structure):
 class _Member(Structure):
     _fields_ = [("component", c_void_p), ("do_step", c_void_p), ("ratio", c_longlong),
                 ("set_count", c_size_t), ("sets", POINTER(_Call)), ("get_count", c_size_t), ("gets", POINTER(_Call)),
-                ("copy_count", c_size_t), ("copies", POINTER(_Copy)), ("time", c_double)]
+                ("copy_count", c_size_t), ("copies", POINTER(_Copy)), ("time", c_double), ("due", c_int)]
+
+
+class _Operation(Structure):
+    _fields_ = [("action", c_int), ("member", c_size_t)]
 
 
 class _Record(Structure):
@@ -64,12 +73,55 @@ class _Column(Structure):
 
 
 class _Plan(Structure):
-    _fields_ = [("member_count", c_size_t), ("members", POINTER(_Member)), ("base_step", c_double),
-                ("jacobi", c_int), ("record_count", c_size_t), ("records", POINTER(_Record)),
-                ("ticks", POINTER(c_longlong)), ("fd", c_int), ("column_count", c_size_t),
-                ("columns", POINTER(_Column)), ("line", POINTER(c_char)), ("line_size", c_size_t),
-                ("failed_member", c_longlong), ("failed_call", c_int), ("failed_index", c_longlong),
+    _fields_ = [("member_count", c_size_t), ("members", POINTER(_Member)), ("operation_count", c_size_t),
+                ("operations", POINTER(_Operation)), ("base_step", c_double), ("record_count", c_size_t),
+                ("records", POINTER(_Record)), ("ticks", POINTER(c_longlong)), ("fd", c_int),
+                ("column_count", c_size_t), ("columns", POINTER(_Column)), ("line", POINTER(c_char)),
+                ("line_size", c_size_t), ("failed_operation", c_longlong), ("failed_call", c_longlong),
                 ("failed_status", c_int)]
+
+
+class _Layout(Structure):
+    _fields_ = [("name", c_char_p), ("offset", c_size_t), ("size", c_size_t)]
+
+
+_STRUCTURES = (_Call, _Copy, _Member, _Operation, _Record, _Column, _Plan)
+
+
+def mirrored_layout() -> Dict[str, Tuple[int, int]]:
+    """What this module assumes of ``stepping.c``: name -> (offset, size) of each struct, member and code.
+
+    A struct is ``(0, sizeof)``, a member ``Struct.member`` its offset and
+    size, a code ``(value, 0)`` (a negative one as the C ``size_t`` it becomes).
+    """
+    entries = {}
+    for structure in _STRUCTURES:
+        name = structure.__name__.lstrip("_")
+        entries[name] = (0, ctypes.sizeof(structure))
+        for field, _ in structure._fields_:
+            entries[f"{name}.{field}"] = (getattr(structure, field).offset, getattr(structure, field).size)
+    codes = {action.name: action.value for action in Action}
+    codes.update({kind.upper(): code for kind, code in _KIND.items()}, NOT_FAILED=_NOT_FAILED,
+                 WRITE_FAILED=_WRITE_FAILED)
+    entries.update({name: (c_size_t(value).value, 0) for name, value in codes.items()})
+    return entries
+
+
+def layout_mismatch(library, mirrored: Dict[str, Tuple[int, int]]) -> Optional[str]:
+    """The first difference between ``library``'s ``cosim_layout()`` and ``mirrored``, in one line; None if none."""
+    count = c_size_t()
+    library.cosim_layout.argtypes, library.cosim_layout.restype = [POINTER(c_size_t)], POINTER(_Layout)
+    table = library.cosim_layout(ctypes.byref(count))
+    exported = {table[i].name.decode(): (table[i].offset, table[i].size) for i in range(count.value)}
+    for name in [*exported, *(name for name in mirrored if name not in exported)]:
+        if exported.get(name) != mirrored.get(name):
+            return (f"{SOURCE.name} and compiled.py disagree on {name}: {_entry(exported.get(name))} in C, "
+                    f"{_entry(mirrored.get(name))} in the ctypes mirror")
+    return None
+
+
+def _entry(entry: Optional[Tuple[int, int]]) -> str:
+    return "nothing" if entry is None else f"offset (or value) {entry[0]}, size {entry[1]}"
 
 
 def _folders() -> list:
@@ -113,6 +165,9 @@ def _library():
         except OSError as error:
             reasons.append(str(error))
             continue
+        mismatch = layout_mismatch(library, mirrored_layout())
+        if mismatch is not None:  # a change to one side only: stepping with it would write past the structs
+            return None, mismatch
         library.cosim_step.argtypes = [POINTER(_Plan), c_longlong, c_longlong, c_longlong]
         library.cosim_step.restype = c_longlong
         return library, None
@@ -130,49 +185,57 @@ def _address(function) -> int:
     return ctypes.cast(function, c_void_p).value
 
 
-def _calls(entries):
-    calls = (_Call * max(len(entries), 1))()
-    for call, (function, (_, references, count, values), _) in zip(calls, entries):
+def _calls(bound):
+    calls = (_Call * max(len(bound), 1))()
+    for call, (function, (_, references, count, values), _) in zip(calls, bound):
         call.function, call.references, call.count = _address(function), references, count
         call.values = ctypes.addressof(values)
     return calls
 
 
 class CompiledLoop:
-    """The loop of ``stepper`` (a :class:`cosim.algorithm.GaussSeidel` or ``Jacobi``) over its system, in C."""
+    """``plan`` (a :class:`cosim.algorithm.StepPlan`) over ``system``, in C, recording into ``recorder``."""
 
-    def __init__(self, library, stepper, recorder=None):
+    def __init__(self, library, plan: StepPlan, system, recorder=None):
         self._step = library.cosim_step
         self._recorder = recorder
-        self._slaves = [slave for slave, _, _ in stepper.schedule]
+        names = [name for name, _ in plan.ratios]
+        self._slaves = [system.slaves[name] for name in names]
+        self._operations = plan.operations
         self._keep = []  # the arrays the plan points into must live as long as it
-        members = (_Member * len(stepper.schedule))()
-        for member, (slave, ratio, links) in zip(members, stepper.schedule):
+        members = (_Member * len(names))()
+        for member, slave, (name, ratio) in zip(members, self._slaves, plan.ratios):
+            links = system.outgoing[name]
             sets, gets = _calls(slave.set_calls), _calls(slave.get_calls)
             copies = (_Copy * max(len(links), 1))()
             for copy, link in zip(copies, links):
                 copy.target, copy.source, copy.size = link.addresses()
-            member.component, member.do_step = slave.fmu.component, _address(slave.fmu.dll.fmi2DoStep)
+            member.component, member.do_step = slave.do_step_call.arguments[0], _address(slave.do_step_call.function)
             member.ratio, member.time = ratio, slave.time
             member.set_count, member.sets = len(slave.set_calls), sets
             member.get_count, member.gets = len(slave.get_calls), gets
             member.copy_count, member.copies = len(links), copies
             self._keep += [sets, gets, copies]
-        sources, columns, ticks = recorder.layout() if recorder is not None else ([], [], np.zeros(1, np.int64))
+        self._index = {name: i for i, name in enumerate(names)}
+        operations = (_Operation * max(len(plan.operations), 1))()
+        for operation, (action, name) in zip(operations, plan.operations):
+            operation.action, operation.member = action, self._index[name]
+        layout = recorder.row_layout() if recorder is not None else None
+        sources, columns, ticks = layout if layout is not None else ([], [], np.zeros(1, np.int64))
         records = (_Record * max(len(sources), 1))()
         for record, (source, block) in zip(records, sources):
             record.source, record.block, record.size = source, block.ctypes.data, block.strides[0]
         cells = (_Column * max(len(columns), 1))()
-        for cell, (block, index, kind) in zip(cells, columns):
+        for cell, (block, column, kind) in zip(cells, columns):
             cell.block, cell.row_size = block.ctypes.data, block.strides[0]
-            cell.offset, cell.kind = index * block.itemsize, _KIND[kind]
+            cell.offset, cell.kind = column * block.itemsize, _KIND[kind]
         line_size = 32 * (len(columns) + 1) + 2
         self._line = ctypes.create_string_buffer(line_size)
-        self._keep += [members, records, cells, ticks]
-        self._plan = _Plan(member_count=len(stepper.schedule), members=members, base_step=stepper.base_step,
-                           jacobi=int(isinstance(stepper, Jacobi)), record_count=len(sources), records=records,
-                           ticks=ticks.ctypes.data_as(POINTER(c_longlong)), fd=-1, column_count=len(columns),
-                           columns=cells, line=self._line, line_size=line_size)
+        self._keep += [members, operations, records, cells, ticks]
+        self._plan = _Plan(member_count=len(names), members=members, operation_count=len(plan.operations),
+                           operations=operations, base_step=plan.base_step, record_count=len(sources),
+                           records=records, ticks=ticks.ctypes.data_as(POINTER(c_longlong)), fd=-1,
+                           column_count=len(columns), columns=cells, line=self._line, line_size=line_size)
 
     def run(self, first_tick: int, stop_tick: int) -> None:
         """Step ticks ``first_tick`` .. ``stop_tick - 1`` and record the outputs after each (with a recorder)."""
@@ -184,7 +247,7 @@ class CompiledLoop:
                                   recorder.row_count if recorder is not None else 0)
                 if recorder is not None:
                     recorder.extend(done)
-                if plan.failed_call >= 0:
+                if plan.failed_operation != _NOT_FAILED:
                     self._failed()
         finally:
             for slave, member in zip(self._slaves, plan.members[:plan.member_count]):
@@ -192,24 +255,21 @@ class CompiledLoop:
 
     def _failed(self):
         plan = self._plan
-        if plan.failed_call == _FAILED_WRITE:
+        if plan.failed_operation == _WRITE_FAILED:
             raise OSError(plan.failed_status, os.strerror(plan.failed_status), str(self._recorder.stream_path))
-        slave = self._slaves[plan.failed_member]
-        slave.time = plan.members[plan.failed_member].time
-        if plan.failed_call == _FAILED_DO_STEP:
-            slave._failed_call("doStep", plan.failed_status)
-        calls = slave.set_calls if plan.failed_call == _FAILED_SET else slave.get_calls
-        slave._failed_call(calls[plan.failed_index][2], plan.failed_status)
+        action, name = self._operations[plan.failed_operation]
+        position = self._index[name]
+        slave = self._slaves[position]
+        slave.time = plan.members[position].time
+        call = (slave.do_step_call if action == Action.DO_STEP else
+                (slave.set_calls if action == Action.SET_INPUTS else slave.get_calls)[plan.failed_call])
+        slave.raise_step_failure(call, plan.failed_status)
 
 
-# the algorithms stepping.c implements, as they were defined: a step patched later is not theirs
-_IMPLEMENTED = {GaussSeidel: GaussSeidel.step, Jacobi: Jacobi.step}
-
-
-def compiled_loop(stepper, recorder=None) -> Optional[CompiledLoop]:
-    """The compiled loop of ``stepper`` recording every output of every tick into ``recorder`` (None: recording
-    nothing), or None when there is none (see :func:`unavailable_reason`)."""
-    if _IMPLEMENTED.get(type(stepper)) is not type(stepper).step or unavailable_reason() is not None \
-            or not all(isinstance(slave, Slave) for slave, _, _ in stepper.schedule):  # FMU instances only
+def compiled_loop(plan: StepPlan, system, recorder=None) -> Optional[CompiledLoop]:
+    """The compiled loop of ``plan`` over ``system`` recording every output of every tick into ``recorder``
+    (an observer whose ``row_layout()`` is not None, or None: recording nothing), or None when there is none
+    (see :func:`unavailable_reason`; the fake slaves of the tests are no FMU instances)."""
+    if unavailable_reason() is not None or not all(isinstance(slave, Slave) for slave in system.slaves.values()):
         return None
-    return CompiledLoop(_library()[0], stepper, recorder)
+    return CompiledLoop(_library()[0], plan, system, recorder)

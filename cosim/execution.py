@@ -10,7 +10,6 @@ from typing import Sequence
 
 from .compiled import compiled_loop
 from .observers import Observer
-from .recorder import Recorder
 
 __all__ = ["Execution"]
 
@@ -21,14 +20,16 @@ class Execution:
     Call order of :meth:`run`, the one place it is written down:
 
     1. ``observer.initialized(system, first_tick)`` for each observer, in order;
-    2. for ``tick`` in ``first_tick .. stop_tick - 1``: ``algorithm.step(tick)``
-       (set inputs, do step, get outputs, transfer, per component in the
-       algorithm's order), then ``observer.step_complete(system, tick + 1)``
+    2. for ``tick`` in ``first_tick .. stop_tick - 1``: the algorithm's plan
+       for the tick (:class:`cosim.algorithm.StepPlan`: its operations in
+       order, set inputs, do step, get outputs, transfer, each on the ticks
+       its component is due), then ``observer.step_complete(system, tick + 1)``
        for each observer, in order, at the ticks its ``next_call`` names
-       (every tick unless it says otherwise); with the compiled loop
-       (:mod:`cosim.compiled`: Gauss-Seidel or Jacobi) the steps, and the
-       rows of a recorder of every output at every tick, are made in C
-       between those ticks;
+       (every tick unless it says otherwise).  The plan runs in C when the
+       compiled loop is there (:mod:`cosim.compiled`), else in Python
+       (``algorithm.step``); in C the rows of the first observer that offers
+       its ``row_layout`` (a recorder of every output at every tick) are
+       made there too, and C runs on between the ticks the others name;
     3. ``observer.finished(system, stop_tick)`` for each observer;
     4. if anything above raised (an FMU error, an observer's, Ctrl-C):
        ``observer.abandoned(system)`` for each observer, then the exception
@@ -50,16 +51,13 @@ class Execution:
         try:
             for observer in observers:
                 observer.initialized(system, first_tick)
-            watching = [observer for observer in observers
-                        if type(observer).step_complete is not Observer.step_complete]
-            # one recorder of every output at every tick records in C; any other is an observer like the rest
-            complete = [o for o in watching if isinstance(o, Recorder) and o.complete][:1]
-            loop = compiled_loop(self.algorithm, *complete)
+            recorded = next((observer for observer in observers if observer.row_layout() is not None), None)
+            loop = compiled_loop(self.algorithm.plan, system, recorded)
             started = time.perf_counter()
             if loop is None:
-                self._stepped_in_python(watching, first_tick, stop_tick)
+                self._stepped(_in_python(self.algorithm.step), observers, first_tick, stop_tick)
             else:
-                self._stepped_in_c(loop, [o for o in watching if o not in complete], first_tick, stop_tick)
+                self._stepped(loop.run, [o for o in observers if o is not recorded], first_tick, stop_tick)
             self.step_time = time.perf_counter() - started
             for observer in observers:
                 observer.finished(system, stop_tick)
@@ -68,32 +66,24 @@ class Execution:
                 observer.abandoned(system)
             raise
 
-    def _stepped_in_python(self, watching, first_tick: int, stop_tick: int) -> None:
-        system, step = self.system, self.algorithm.step
-        every_tick = [o.step_complete for o in watching if type(o).next_call is Observer.next_call]
-        if len(every_tick) == len(watching):
-            for tick in range(first_tick, stop_tick):
-                step(tick)
-                for step_complete in every_tick:
-                    step_complete(system, tick + 1)
-            return
-        wanted = [[observer, observer.next_call(first_tick)] for observer in watching]
-        for tick in range(first_tick + 1, stop_tick + 1):
-            step(tick - 1)
-            for entry in wanted:
-                if entry[1] == tick:  # None (never) is no tick
-                    entry[0].step_complete(system, tick)
-                    entry[1] = entry[0].next_call(tick)
-
-    def _stepped_in_c(self, loop, others, first_tick: int, stop_tick: int) -> None:
-        """The same calls: the compiled loop steps and records up to the next tick another observer wants."""
+    def _stepped(self, run, observers, first_tick: int, stop_tick: int) -> None:
+        """``run(first, stop)`` steps ticks ``first .. stop - 1``, up to the next tick an observer names."""
+        wanted = [[observer, observer.next_call(first_tick)] for observer in observers]
         tick = first_tick
-        wanted = [[observer, observer.next_call(first_tick)] for observer in others]
         while tick < stop_tick:
             until = min([stop_tick] + [when for _, when in wanted if when is not None])
-            loop.run(tick, until)
+            run(tick, until)
             tick = until
             for entry in wanted:
                 if entry[1] == tick:
                     entry[0].step_complete(self.system, tick)
                     entry[1] = entry[0].next_call(tick)
+
+
+def _in_python(step):
+    """``run(first, stop)`` of an algorithm's ``step(tick)``."""
+    def run(first_tick: int, stop_tick: int) -> None:
+        for tick in range(first_tick, stop_tick):
+            step(tick)
+
+    return run

@@ -11,7 +11,7 @@ import ctypes
 import os
 import signal
 from dataclasses import dataclass
-from typing import Dict, List, Optional
+from typing import Any, Dict, List, NamedTuple, Optional
 
 from fmpy import calloc, free, platform, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
@@ -32,6 +32,18 @@ class LogRecord:
     status: str
     category: str
     message: str
+
+
+class BoundCall(NamedTuple):
+    """One FMI call of a communication step with its leading arguments bound once.
+
+    ``fmi2SetXXX`` / ``fmi2GetXXX`` of one type with (component, value
+    references, count, values), or ``fmi2DoStep`` with (component,).
+    """
+
+    function: Any  # the FMU's own function, a ctypes function pointer
+    arguments: tuple
+    name: str  # the FMI function's name
 
 
 @dataclass(frozen=True)
@@ -167,42 +179,49 @@ class Slave:
 
     # one communication step: the raw ctypes functions with their arguments bound once, so a
     # step costs the FMI calls themselves and no fmpy wrapper (about a quarter of a step's time);
-    # set_calls and get_calls, (function, arguments, name), are also what the compiled loop calls
+    # set_calls, do_step_call and get_calls are also what the compiled loop calls
 
     def _bind_step_calls(self) -> None:
         dll, component = self.fmu.dll, self.fmu.component
-        self.set_calls = [(getattr(dll, f"fmi2Set{kind}"), (component, refs, len(refs), self.inputs.values[kind]),
-                            f"fmi2Set{kind}") for kind, refs in self.inputs.references.items()]
-        self.get_calls = [(getattr(dll, f"fmi2Get{kind}"), (component, refs, len(refs), self.outputs.values[kind]),
-                            f"fmi2Get{kind}") for kind, refs in self.outputs.references.items()]
-        self._do_step = dll.fmi2DoStep
+        self.set_calls = tuple(BoundCall(getattr(dll, f"fmi2Set{kind}"), (component, refs, len(refs),
+                                                                           self.inputs.values[kind]), f"fmi2Set{kind}")
+                               for kind, refs in self.inputs.references.items())
+        self.do_step_call = BoundCall(dll.fmi2DoStep, (component,), "fmi2DoStep")
+        self.get_calls = tuple(BoundCall(getattr(dll, f"fmi2Get{kind}"), (component, refs, len(refs),
+                                                                           self.outputs.values[kind]), f"fmi2Get{kind}")
+                               for kind, refs in self.outputs.references.items())
 
-    def _failed_call(self, what: str, status: int):
-        """Raise the error of a step call that returned ``status`` (the compiled loop's failures too)."""
+    def raise_step_failure(self, call: BoundCall, status: int):
+        """Raise the :class:`FmuError` of ``call``, one of this slave's step calls, that returned ``status``.
+
+        Marks the instance failed; a call interrupted by a signal raises
+        :class:`Interrupted` instead.  The compiled loop's failures come here too.
+        """
         self.failed = True
         self._raise_if_interrupted()
+        what = "doStep" if call is self.do_step_call else call.name
         label = _STATUS[status].lower() if 0 <= status < 6 else str(status)
         raise FmuError(f"{self.name}: {what} failed at t = {self.time!r} s{self._last_error()} "
-                        f"({what} returned {label})", self.name, what if what.startswith("fmi2") else "fmi2DoStep",
-                        self.time, label, self._model_message())
+                       f"({what} returned {label})", self.name, call.name, self.time, label, self._model_message())
 
     def set_inputs(self) -> None:
-        for function, arguments, what in self.set_calls:
-            status = function(*arguments)
+        for call in self.set_calls:
+            status = call.function(*call.arguments)
             if status > fmi2Warning:
-                self._failed_call(what, status)
+                self.raise_step_failure(call, status)
 
     def do_step(self, time: float, step_size: float) -> None:
         self.time = time
-        status = self._do_step(self.fmu.component, time, step_size, fmi2True)
+        call = self.do_step_call
+        status = call.function(call.arguments[0], time, step_size, fmi2True)
         if status > fmi2Warning:
-            self._failed_call("doStep", status)
+            self.raise_step_failure(call, status)
 
     def get_outputs(self) -> None:
-        for function, arguments, what in self.get_calls:
-            status = function(*arguments)
+        for call in self.get_calls:
+            status = call.function(*call.arguments)
             if status > fmi2Warning:
-                self._failed_call(what, status)
+                self.raise_step_failure(call, status)
 
     # state
 

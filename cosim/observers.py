@@ -20,7 +20,7 @@ from __future__ import annotations
 import sys
 import time as wallclock
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, List, Optional, Sequence
+from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -29,7 +29,15 @@ from . import checkpoint as checkpoints
 if TYPE_CHECKING:  # the recorder is an observer itself
     from .recorder import Recorder
 
-__all__ = ["Observer", "Checkpointer", "Event", "EventDetector", "ProgressBar", "find_events"]
+__all__ = ["Observer", "RowLayout", "Checkpointer", "Event", "EventDetector", "ProgressBar", "find_events"]
+
+
+class RowLayout(NamedTuple):
+    """Where a recorder keeps its rows, for the compiled loop (:meth:`Observer.row_layout`)."""
+
+    sources: List[tuple]  # (address of a slave's output array, the block of its rows), every array whole
+    columns: List[tuple]  # (block, column index, FMI type), in CSV order after the time
+    ticks: np.ndarray  # the tick of each row, int64
 
 
 class Observer:
@@ -44,11 +52,23 @@ class Observer:
     def next_call(self, tick: int) -> Optional[int]:
         """The tick after ``tick`` at which :meth:`step_complete` is to be called next, None for never.
 
-        ``tick + 1`` unless the observer acts only at some ticks; the compiled
+        ``tick + 1`` unless the observer acts only at some ticks, or at none
+        (an observer that does nothing after steps says None); the compiled
         loop (:mod:`cosim.compiled`) steps without stopping until the nearest
         such tick of all observers.
         """
         return tick + 1
+
+    def row_layout(self) -> Optional["RowLayout"]:
+        """The arrays a compiled loop may fill at every tick in place of :meth:`step_complete`; None (the default).
+
+        An observer that offers them is a recorder of every output at every
+        tick (:class:`cosim.recorder.Recorder`): the compiled loop copies each
+        source array into its block row after row, writes the tick, streams
+        the row to ``stream_fileno()`` when it is not -1, and counts the rows
+        with ``extend(rows)`` from ``row_count``.
+        """
+        return None
 
     def finished(self, system, tick: int) -> None:
         """The run ended normally at ``tick``; the FMUs are not terminated yet."""

@@ -15,7 +15,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from .errors import CosimError
-from .observers import Observer
+from .observers import Observer, RowLayout
 from .system import System
 
 __all__ = ["Recorder", "partial_path", "read_csv"]
@@ -103,17 +103,15 @@ class Recorder(Observer):
 
     # the compiled loop (cosim.compiled) records and streams rows itself, into the same arrays and file
 
-    def layout(self) -> tuple:
-        """(sources, columns, ticks) for the compiled loop, of a :attr:`complete` recorder.
-
-        ``sources`` are (address of a slave's output array, its block),
-        ``columns`` (block, index, FMI type) in CSV order, ``ticks`` the array of ticks.
-        """
+    def row_layout(self) -> Optional[RowLayout]:
+        """The arrays of a :attr:`complete` recorder, for the compiled loop to fill; None when it is not complete."""
+        if not self.complete:
+            return None
         sources = [(view.ctypes.data, block) for view, block in self._sources]
         kinds = {np.dtype(np.float64): "Real", np.dtype(np.int32): "Integer"}
         columns = [(block, index, "Boolean" if boolean else kinds[block.dtype])
                    for block, index, boolean in self._row_cells]
-        return sources, columns, self._ticks
+        return RowLayout(sources, columns, self._ticks)
 
     @property
     def row_count(self) -> int:

@@ -1,14 +1,17 @@
 /*
  * The master's compiled stepping loop (cosim/compiled.py compiles and drives it).
  *
- * It does, tick after tick, exactly what cosim/algorithm.py and cosim/recorder.py do in Python:
- * for each component due at the tick, fmi2SetXXX of its inputs, fmi2DoStep, fmi2GetXXX of its
- * outputs, through the FMU's own function pointers as fmpy resolved them; then the connections,
- * copied value by value between the same arrays the Python master uses (Gauss-Seidel: after each
- * component; Jacobi: after all of them); then one recorded row (a copy of every output array)
- * and, when the run streams, that row as one CSV line written to the file before the next step.
- * The arithmetic of time is the Python master's, time = (double)tick * base_step, so the results
- * are the same bits.
+ * It executes, tick after tick, the stepping plan of cosim/algorithm.py (a StepPlan, as Python's
+ * StepPlan.bind executes it): the plan's operations in order, each only at the ticks its member
+ * is due (tick % ratio == 0) -- fmi2SetXXX of its inputs, fmi2DoStep, fmi2GetXXX of its outputs
+ * through the FMU's own function pointers as fmpy resolved them, or its outgoing connections
+ * copied value by value between the same arrays the Python master uses; then, as
+ * cosim/recorder.py does, one recorded row (a copy of every output array) and, when the run
+ * streams, that row as one CSV line written to the file before the next step.  The arithmetic
+ * of time is the Python master's, time = (double)tick * base_step, so the results are the same bits.
+ *
+ * The structs below are mirrored by ctypes in cosim/compiled.py; cosim_layout() gives their
+ * sizes and offsets and the action codes, which compiled.py checks at load.
  *
  * The host calls it through ctypes.PyDLL, that is with the GIL held: the FMUs of this project
  * take the GIL in every FMI call, and from a thread that already holds it that is a counter,
@@ -21,11 +24,16 @@
 #include <string.h>
 #include <unistd.h>
 
+#define EXPORTED __attribute__((visibility("default")))
+
 typedef int (*fmi2_values)(void *component, const unsigned int *references, size_t count, void *values);
 typedef int (*fmi2_do_step)(void *component, double time, double step, int no_set_prior);
 
 enum { FMI2_WARNING = 1 };
-enum { FAILED_SET = 0, FAILED_DO_STEP = 1, FAILED_GET = 2, FAILED_WRITE = 3 };
+/* cosim.algorithm.Action */
+enum { SET_INPUTS = 0, DO_STEP = 1, GET_OUTPUTS = 2, TRANSFER = 3 };
+/* Plan.failed_operation when the loop did not stop early, or stopped on a CSV row it could not write */
+enum { NOT_FAILED = -1, WRITE_FAILED = -2 };
 enum { REAL = 0, INTEGER = 1, BOOLEAN = 2 };
 
 typedef struct {
@@ -52,7 +60,13 @@ typedef struct {
     size_t copy_count;
     const Copy *copies; /* its outgoing connections */
     double time;        /* the communication point of its last step, as Slave.time */
+    int due;            /* at the current tick */
 } Member;
+
+typedef struct {
+    int action;
+    size_t member;
+} Operation;
 
 typedef struct {
     const void *source; /* an output array of a slave */
@@ -70,8 +84,9 @@ typedef struct {
 typedef struct {
     size_t member_count;
     Member *members;
+    size_t operation_count;
+    const Operation *operations; /* one tick, in order */
     double base_step;
-    int jacobi;
     size_t record_count;
     const Record *records;
     long long *ticks; /* the recorder's ticks, one per row */
@@ -80,50 +95,85 @@ typedef struct {
     const Column *columns;
     char *line;
     size_t line_size; /* at least 32 bytes per column and the time */
-    /* why the loop stopped early */
-    long long failed_member;
-    int failed_call;
-    long long failed_index;
+    /* why the loop stopped early: the operation (or NOT_FAILED, WRITE_FAILED), which of its calls,
+     * and the FMI status (errno for a write) */
+    long long failed_operation;
+    long long failed_call;
     int failed_status;
 } Plan;
 
-static int fail(Plan *plan, size_t member, int call, size_t index, int status)
+/* The layout ctypes must mirror: each struct's size, each member's offset and size, the codes. */
+typedef struct {
+    const char *name;
+    size_t offset; /* of a member; 0 for a struct; the value of a code */
+    size_t size;   /* of a member or a struct; 0 for a code */
+} Layout;
+
+#define STRUCT(type) {#type, 0, sizeof(type)}
+#define MEMBER(type, member) {#type "." #member, offsetof(type, member), sizeof(((type *)0)->member)}
+#define CODE(name) {#name, (size_t)(name), 0}
+
+static const Layout LAYOUT[] = {
+    STRUCT(Call), MEMBER(Call, function), MEMBER(Call, references), MEMBER(Call, count), MEMBER(Call, values),
+    STRUCT(Copy), MEMBER(Copy, target), MEMBER(Copy, source), MEMBER(Copy, size),
+    STRUCT(Member), MEMBER(Member, component), MEMBER(Member, do_step), MEMBER(Member, ratio),
+    MEMBER(Member, set_count), MEMBER(Member, sets), MEMBER(Member, get_count), MEMBER(Member, gets),
+    MEMBER(Member, copy_count), MEMBER(Member, copies), MEMBER(Member, time), MEMBER(Member, due),
+    STRUCT(Operation), MEMBER(Operation, action), MEMBER(Operation, member),
+    STRUCT(Record), MEMBER(Record, source), MEMBER(Record, block), MEMBER(Record, size),
+    STRUCT(Column), MEMBER(Column, block), MEMBER(Column, row_size), MEMBER(Column, offset), MEMBER(Column, kind),
+    STRUCT(Plan), MEMBER(Plan, member_count), MEMBER(Plan, members), MEMBER(Plan, operation_count),
+    MEMBER(Plan, operations), MEMBER(Plan, base_step), MEMBER(Plan, record_count), MEMBER(Plan, records),
+    MEMBER(Plan, ticks), MEMBER(Plan, fd), MEMBER(Plan, column_count), MEMBER(Plan, columns), MEMBER(Plan, line),
+    MEMBER(Plan, line_size), MEMBER(Plan, failed_operation), MEMBER(Plan, failed_call),
+    MEMBER(Plan, failed_status),
+    CODE(SET_INPUTS), CODE(DO_STEP), CODE(GET_OUTPUTS), CODE(TRANSFER), CODE(NOT_FAILED), CODE(WRITE_FAILED),
+    CODE(REAL), CODE(INTEGER), CODE(BOOLEAN),
+};
+
+/* The entries of LAYOUT, their number in *count. */
+EXPORTED const Layout *cosim_layout(size_t *count)
 {
-    plan->failed_member = (long long)member;
-    plan->failed_call = call;
-    plan->failed_index = (long long)index;
+    *count = sizeof LAYOUT / sizeof LAYOUT[0];
+    return LAYOUT;
+}
+
+static int fail(Plan *plan, long long operation, size_t call, int status)
+{
+    plan->failed_operation = operation;
+    plan->failed_call = (long long)call;
     plan->failed_status = status;
     return 0;
 }
 
-static int calls(Plan *plan, size_t member, const Call *list, size_t count, int what)
+static int calls(Plan *plan, size_t operation, const Member *member, const Call *list, size_t count)
 {
     for (size_t i = 0; i < count; ++i) {
-        int status = list[i].function(plan->members[member].component, list[i].references, list[i].count,
-                                      list[i].values);
+        int status = list[i].function(member->component, list[i].references, list[i].count, list[i].values);
         if (status > FMI2_WARNING)
-            return fail(plan, member, what, i, status);
+            return fail(plan, (long long)operation, i, status);
     }
     return 1;
 }
 
-/* set inputs, do step, get outputs */
-static int step_member(Plan *plan, size_t index, double time)
+/* One operation of the plan, on a due member. */
+static int execute(Plan *plan, size_t index, Member *member, double time)
 {
-    Member *member = &plan->members[index];
-    if (!calls(plan, index, member->sets, member->set_count, FAILED_SET))
-        return 0;
-    member->time = time;
-    int status = member->do_step(member->component, time, (double)member->ratio * plan->base_step, 1);
-    if (status > FMI2_WARNING)
-        return fail(plan, index, FAILED_DO_STEP, 0, status);
-    return calls(plan, index, member->gets, member->get_count, FAILED_GET);
-}
-
-static void transfer(const Member *member)
-{
-    for (size_t i = 0; i < member->copy_count; ++i)
-        memcpy(member->copies[i].target, member->copies[i].source, member->copies[i].size);
+    switch (plan->operations[index].action) {
+    case SET_INPUTS:
+        return calls(plan, index, member, member->sets, member->set_count);
+    case DO_STEP: {
+        member->time = time;
+        int status = member->do_step(member->component, time, (double)member->ratio * plan->base_step, 1);
+        return status > FMI2_WARNING ? fail(plan, (long long)index, 0, status) : 1;
+    }
+    case GET_OUTPUTS:
+        return calls(plan, index, member, member->gets, member->get_count);
+    default: /* TRANSFER */
+        for (size_t i = 0; i < member->copy_count; ++i)
+            memcpy(member->copies[i].target, member->copies[i].source, member->copies[i].size);
+        return 1;
+    }
 }
 
 /* "%.17g" of a double whose magnitude lies in [1e-15, 1e17), exactly as glibc's printf and Python
@@ -223,7 +273,7 @@ static size_t format_17g_fast(char *out, double value)
 }
 
 /* Python's "%.17g" % x for a float; glibc's printf gives the same digits, but NaN has no sign there */
-__attribute__((visibility("default"))) size_t cosim_format_real(char *out, double value)
+EXPORTED size_t cosim_format_real(char *out, double value)
 {
     size_t length = format_17g_fast(out, value);
     if (length)
@@ -276,7 +326,7 @@ static int write_row(Plan *plan, size_t row)
         if (done < 0 && errno == EINTR)
             continue;
         if (done < 0)
-            return fail(plan, 0, FAILED_WRITE, 0, errno);
+            return fail(plan, WRITE_FAILED, 0, errno);
         written += (size_t)done;
     }
     return 1;
@@ -291,26 +341,20 @@ static void record(Plan *plan, size_t row, long long tick)
 }
 
 /* Steps ticks first_tick .. stop_tick - 1, recording tick + 1 of each in row, row + 1, ...
- * Returns the number of rows recorded; plan->failed_call is -1, or why the loop stopped early
- * (an FMI call that failed, a row that could not be written) with plan->failed_*. */
-__attribute__((visibility("default"))) long long cosim_step(Plan *plan, long long first_tick, long long stop_tick,
-                                                             long long row)
+ * Returns the number of rows recorded; plan->failed_operation is NOT_FAILED, or why the loop
+ * stopped early (an FMI call that failed, a row that could not be written) with plan->failed_*. */
+EXPORTED long long cosim_step(Plan *plan, long long first_tick, long long stop_tick, long long row)
 {
-    plan->failed_call = -1;
+    plan->failed_operation = NOT_FAILED;
     for (long long tick = first_tick; tick < stop_tick; ++tick) {
         double time = (double)tick * plan->base_step;
-        for (size_t i = 0; i < plan->member_count; ++i) {
-            if (tick % plan->members[i].ratio)
-                continue;
-            if (!step_member(plan, i, time))
+        for (size_t i = 0; i < plan->member_count; ++i)
+            plan->members[i].due = tick % plan->members[i].ratio == 0;
+        for (size_t i = 0; i < plan->operation_count; ++i) {
+            Member *member = &plan->members[plan->operations[i].member];
+            if (member->due && !execute(plan, i, member, time))
                 return tick - first_tick;
-            if (!plan->jacobi)
-                transfer(&plan->members[i]);
         }
-        if (plan->jacobi)
-            for (size_t i = 0; i < plan->member_count; ++i)
-                if (tick % plan->members[i].ratio == 0)
-                    transfer(&plan->members[i]);
         size_t done = (size_t)(row + (tick - first_tick));
         record(plan, done, tick + 1);
         if (plan->fd >= 0 && !write_row(plan, done))

@@ -3,7 +3,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from cosim.algorithm import GaussSeidel, Jacobi, step_ratios
+from cosim.algorithm import Action, GaussSeidel, Jacobi, Operation, StepPlan, step_ratios
 from cosim.errors import CosimError
 from cosim.execution import Execution
 from cosim.observers import Observer
@@ -88,6 +88,45 @@ def test_a_slower_component_steps_only_on_its_ticks_with_its_own_step():
     assert steps == [("step", "b", 0.0, 0.5), ("step", "b", 0.5, 0.5)]
 
 
+SET, STEP, GET, TRANSFER = Action.SET_INPUTS, Action.DO_STEP, Action.GET_OUTPUTS, Action.TRANSFER
+
+
+def test_each_algorithm_is_its_plan_of_one_tick_as_data():
+    system, _, _ = chain([])
+    gauss_seidel = GaussSeidel(system, 0.25, {"a": 1, "b": 2}).plan
+    assert gauss_seidel == StepPlan(0.25, (("a", 1), ("b", 2)), (
+        (SET, "a"), (STEP, "a"), (GET, "a"), (TRANSFER, "a"), (SET, "b"), (STEP, "b"), (GET, "b"), (TRANSFER, "b")))
+    jacobi = Jacobi(system, 0.25, {"a": 1, "b": 2}).plan
+    assert jacobi.operations == ((SET, "a"), (STEP, "a"), (GET, "a"), (SET, "b"), (STEP, "b"), (GET, "b"),
+                                 (TRANSFER, "a"), (TRANSFER, "b"))
+    assert jacobi.ratios == gauss_seidel.ratios and jacobi.base_step == 0.25
+
+
+def test_the_python_loop_executes_the_plan_it_is_given_whatever_its_order():
+    """A plan no algorithm makes (b first, a only read): the calls are its operations, on the ticks each is due."""
+    calls = []
+    system, _, _ = chain(calls)
+    plan = StepPlan.of(0.5, {"a": 2, "b": 1}, [(STEP, "b"), (GET, "a"), (TRANSFER, "a"), (SET, "b")])
+    step = plan.bind(system)
+    for tick in range(3):
+        step(tick)
+    assert calls == [("step", "b", 0.0, 0.5), ("get", "a"), ("transfer", "a", "b"), ("set", "b"),
+                     ("step", "b", 0.5, 0.5), ("set", "b"),
+                     ("step", "b", 1.0, 0.5), ("get", "a"), ("transfer", "a", "b"), ("set", "b")]
+
+
+@pytest.mark.parametrize("ratios, operations, message", [
+    ({"a": 1}, [(STEP, "c")], "DO_STEP names 'c', which has no step ratio"),
+    ({"a": 0}, [], "the step ratio of a is 0, not a whole number >= 1"),
+    ({"a": 1.0}, [], "the step ratio of a is 1.0, not a whole number >= 1"),
+    ({"a": True}, [], "the step ratio of a is True, not a whole number >= 1"),
+    ({"a": 1}, [(STEP, "a"), (7, "a")], "operation 1 on 'a' has action 7, not one of SET_INPUTS, DO_STEP, "),
+], ids=["unknown component", "zero", "float", "bool", "unknown action"])
+def test_a_plan_with_an_unknown_component_or_a_ratio_that_is_no_whole_number_is_refused(ratios, operations, message):
+    with pytest.raises(CosimError, match=f"^step plan: {message}"):
+        StepPlan.of(0.5, ratios, operations)
+
+
 def test_step_ratios_refuse_a_step_that_is_no_whole_multiple_and_unknown_components():
     system, _, _ = chain([])
     assert step_ratios(system, 0.05, {"b": 0.5}) == {"a": 1, "b": 10}
@@ -121,6 +160,36 @@ def test_observers_are_called_in_the_documented_order_and_see_the_stepped_system
     system, _, _ = chain([])
     Execution(system, GaussSeidel(system, 0.5, {"a": 1, "b": 1}), [Tracing(calls)]).run(3, 5)
     assert calls == [("initialized", 3), ("complete", 4, 0.75), ("complete", 5, 1.75), ("finished", 5)]
+
+
+class EveryThird(Observer):
+    def __init__(self, calls):
+        self.calls = calls
+
+    def step_complete(self, system, tick):
+        self.calls.append(("third", tick, system.slaves["b"].state))
+
+    def next_call(self, tick):
+        return tick + 3 - tick % 3
+
+
+class Never(Observer):
+    def __init__(self, calls):
+        self.calls = calls
+
+    def step_complete(self, system, tick):
+        self.calls.append(("never", tick))
+
+    def next_call(self, tick):
+        return None
+
+
+def test_observers_are_called_only_at_the_ticks_they_name_and_never_when_they_say_none():
+    """b(n) = h n + h^2 n (n + 1) / 2 under Gauss-Seidel (see above), at ticks 3 and 6 of 7 from tick 1."""
+    calls = []
+    system, _, _ = chain([])
+    Execution(system, GaussSeidel(system, 0.5, {"a": 1, "b": 1}), [EveryThird(calls), Never(calls)]).run(1, 7)
+    assert calls == [("third", 3, 0.5 * 2 + 0.25 * 2 * 3 / 2), ("third", 6, 0.5 * 5 + 0.25 * 5 * 6 / 2)]
 
 
 def test_an_interrupted_loop_abandons_every_observer_and_the_interrupt_propagates():

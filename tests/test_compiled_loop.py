@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cosim import compiled
+from cosim.algorithm import ALGORITHMS, Action, Algorithm, Operation
 from cosim.errors import CosimError
 from cosim.observers import Observer
 from cosim.simulation import simulate
@@ -43,6 +44,66 @@ def test_compiled_and_python_loops_give_the_same_bits(ssp_path, monkeypatch, opt
     assert _same(fast.data, slow.data)
     assert [str(e) for e in fast.events] == [str(e) for e in slow.events]
     assert len(fast.data) == round(options["stop_time"] / 0.05) + 1
+
+
+class _ReversedJacobi(Algorithm):
+    """A plan neither built-in algorithm makes: last component first, each one's outputs passed on before it steps."""
+
+    name = "reversed"
+
+    @staticmethod
+    def operations(components):
+        return [Operation(action, name) for name in reversed(components)
+                for action in (Action.TRANSFER, Action.SET_INPUTS, Action.DO_STEP, Action.GET_OUTPUTS)]
+
+
+def test_both_loops_execute_any_plan_the_same(ssp_path, monkeypatch):
+    monkeypatch.setitem(ALGORITHMS, _ReversedJacobi.name, _ReversedJacobi)
+    options = dict(ssp_path=ssp_path, stop_time=30.0, algorithm="reversed", component_steps={"controller": 0.5})
+    fast, slow = _both(monkeypatch, **options)
+    assert _same(fast.data, slow.data)
+    gauss_seidel = simulate(ssp_path, stop_time=30.0, component_steps={"controller": 0.5})
+    assert not np.array_equal(fast.data["vehicle.attitude"], gauss_seidel.data["vehicle.attitude"])  # another plan
+
+
+# compiled._Member with ``ratio`` an int, as an edit of one side only would leave it
+_NARROW_MEMBER = type("_Member", (ctypes.Structure,), {"_fields_": [
+    (name, ctypes.c_int if name == "ratio" else kind) for name, kind in compiled._Member._fields_]})
+
+
+def test_a_ctypes_mirror_that_is_not_the_c_layout_is_refused_in_one_line(ssp_path, monkeypatch):
+    library = compiled._library()[0]
+    assert compiled.layout_mismatch(library, compiled.mirrored_layout()) is None
+    structures = tuple(_NARROW_MEMBER if s is compiled._Member else s for s in compiled._STRUCTURES)
+    monkeypatch.setattr(compiled, "_STRUCTURES", structures)
+    compiled._library.cache_clear()
+    try:
+        reason = compiled.unavailable_reason()
+        assert reason == ("stepping.c and compiled.py disagree on Member.ratio: offset (or value) 16, size 8 in C, "
+                          "offset (or value) 16, size 4 in the ctypes mirror")
+        result = simulate(ssp_path, stop_time=5.0)  # refused: the Python loop runs
+    finally:
+        compiled._library.cache_clear()
+    monkeypatch.undo()
+    assert compiled.unavailable_reason() is None
+    assert _same(result.data, simulate(ssp_path, stop_time=5.0).data)
+
+
+@pytest.mark.parametrize("entry, value, said", [
+    ("Plan.failed_status", None, "Plan.failed_status: offset (or value) {0}, size 4 in C, nothing in the ctypes"),
+    ("Plan.extra", (200, 8), "Plan.extra: nothing in C, offset (or value) 200, size 8 in the ctypes mirror"),
+    ("TRANSFER", (4, 0), "TRANSFER: offset (or value) 3, size 0 in C, offset (or value) 4, size 0 in the ctypes"),
+], ids=["missing here", "missing in C", "another code"])
+def test_every_kind_of_layout_difference_is_named(entry, value, said):
+    library = compiled._library()[0]
+    mirrored = compiled.mirrored_layout()
+    offset = mirrored.get(entry, (0, 0))[0]
+    if value is None:
+        del mirrored[entry]
+    else:
+        mirrored[entry] = value
+    assert compiled.layout_mismatch(library, mirrored).startswith(
+        "stepping.c and compiled.py disagree on " + said.format(offset))
 
 
 def test_the_streamed_csv_and_checkpoints_are_the_same_bytes(ssp_path, tmp_path, monkeypatch):
