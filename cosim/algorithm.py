@@ -13,7 +13,7 @@ execute that plan, so an algorithm is written once.
 from __future__ import annotations
 
 from enum import IntEnum
-from typing import Callable, Dict, List, NamedTuple, Sequence, Tuple
+from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 from .errors import CosimError
 from .ssp import suggest
@@ -148,25 +148,32 @@ def _transferring(transfers: List[Callable[[], None]]) -> Callable[[float], None
 
 
 class Algorithm:
-    """A fixed-step algorithm over ``system``: its :attr:`plan`, and ``step(tick)``, the plan's tick in Python.
+    """A fixed-step algorithm over ``system``: its :attr:`plan`, and :meth:`step`, one tick of it in Python.
 
     A subclass gives :meth:`operations`, the order of one tick, and its
     ``name``; the plan follows.  :class:`cosim.execution.Execution` executes
-    the plan, in C when it can (:mod:`cosim.compiled`), else through ``step``.
+    the plan in C when it can (:mod:`cosim.compiled`), else calls
+    :meth:`step`.  An algorithm whose tick is not a plan of this clock
+    overrides :meth:`step` and sets :attr:`plan` to None: it then runs in
+    Python only.
     """
 
     name = ""
 
     def __init__(self, system: System, base_step: float, ratios: Dict[str, int]):
         self.base_step = base_step
-        self.plan = StepPlan.of(base_step, {name: ratios[name] for name in system.slaves},
-                                self.operations(list(system.slaves)))
-        self.step = self.plan.bind(system)
+        self.plan: Optional[StepPlan] = StepPlan.of(base_step, {name: ratios[name] for name in system.slaves},
+                                                    self.operations(list(system.slaves)))
+        self._tick = self.plan.bind(system)
 
     @staticmethod
     def operations(components: List[str]) -> List[Operation]:
         """One tick's operations on ``components`` (in stepping order), in the order they are done."""
         raise NotImplementedError
+
+    def step(self, tick: int) -> None:
+        """Do the operations of ``tick``."""
+        self._tick(tick)
 
 
 class GaussSeidel(Algorithm):

@@ -27,7 +27,7 @@ class Execution:
        for each observer, in order, at the ticks its ``next_call`` names
        (every tick unless it says otherwise).  The plan runs in C when the
        compiled loop is there (:mod:`cosim.compiled`), else in Python
-       (``algorithm.step``); in C the rows of the first observer that offers
+       (``algorithm.step``, also for an algorithm without a plan); in C the rows of the first observer that offers
        its ``row_layout`` (a recorder of every output at every tick) are
        made there too, and C runs on between the ticks the others name;
     3. ``observer.finished(system, stop_tick)`` for each observer;
@@ -52,7 +52,8 @@ class Execution:
             for observer in observers:
                 observer.initialized(system, first_tick)
             recorded = next((observer for observer in observers if observer.row_layout() is not None), None)
-            loop = compiled_loop(self.algorithm.plan, system, recorded)
+            plan = self.algorithm.plan  # None: an algorithm that is no plan, stepped in Python
+            loop = compiled_loop(plan, system, recorded) if plan is not None else None
             started = time.perf_counter()
             if loop is None:
                 self._stepped(_in_python(self.algorithm.step), observers, first_tick, stop_tick)

@@ -17,7 +17,7 @@ from lxml import etree
 import cosim_build.builder as build
 from cosim_build import native
 from cosim import ssp
-from cosim.algorithm import Jacobi
+from cosim.algorithm import ALGORITHMS, Action, Jacobi
 from cosim.errors import CosimError, CosimWarning
 from cosim_tools.libcosim_master import run_libcosim
 from cosim.simulation import simulate
@@ -151,23 +151,35 @@ def test_libcosim_reproduces_the_jacobi_master_to_round_off(ssp_path):
 def test_libcosim_is_the_jacobi_master_on_libcosims_clock_bit_for_bit(ssp_path, monkeypatch):
     """With libcosim's time arithmetic (integer nanoseconds) the master's Jacobi gives the same bytes.
 
-    The patched step runs in the Python loop: the compiled loop steps only the algorithms as defined.
+    Jacobi's operations on that clock are no plan of the master's clock: the algorithm has none, so it runs in
+    the Python loop.
     """
     step_ns = 50_000_000
 
-    def jacobi_step_on_the_nanosecond_clock(self, tick):
-        time = tick * step_ns / 1e9
-        due = [entry for entry in self.schedule if tick % entry[1] == 0]
-        for slave, ratio, _ in due:
-            slave.set_inputs()
-            slave.do_step(time, (tick + ratio) * step_ns / 1e9 - time)
-            slave.get_outputs()
-        for _, _, links in due:
-            for link in links:
-                link.transfer()
+    class JacobiOnTheNanosecondClock(Jacobi):
+        def __init__(self, system, base_step, ratios):
+            super().__init__(system, base_step, ratios)
+            self.system, self.jacobi, self.plan = system, self.plan, None
+
+        def step(self, tick):
+            time = tick * step_ns / 1e9
+            ratios = dict(self.jacobi.ratios)
+            for action, name in self.jacobi.operations:
+                ratio, slave = ratios[name], self.system.slaves[name]
+                if tick % ratio:
+                    continue
+                if action == Action.SET_INPUTS:
+                    slave.set_inputs()
+                elif action == Action.DO_STEP:
+                    slave.do_step(time, (tick + ratio) * step_ns / 1e9 - time)
+                elif action == Action.GET_OUTPUTS:
+                    slave.get_outputs()
+                else:
+                    for link in self.system.outgoing[name]:
+                        link.transfer()
 
     libcosim = run_libcosim(ssp_path, stop_time=30.0, step_size=step_ns / 1e9)
-    monkeypatch.setattr(Jacobi, "step", jacobi_step_on_the_nanosecond_clock)
+    monkeypatch.setitem(ALGORITHMS, "jacobi", JacobiOnTheNanosecondClock)
     jacobi = simulate(ssp_path, stop_time=30.0, step_size=step_ns / 1e9, algorithm="jacobi").data
     assert libcosim.tobytes() == jacobi.tobytes()
 
