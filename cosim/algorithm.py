@@ -100,51 +100,46 @@ class StepPlan(NamedTuple):
                                  f"which has no step ratio{suggest(operation.component, ratios)}")
         return cls(base_step, tuple(ratios.items()), operations)
 
-    def bind(self, system) -> Callable[[int], None]:
-        """The plan in Python over ``system``: a function that does the operations of one tick.
+    def bind(self, system) -> Callable[[int, int], None]:
+        """The plan in Python over ``system``: ``run(first, stop)`` does the operations of ticks ``first .. stop - 1``.
 
         Each operation calls the slave's ``set_inputs()``, ``do_step(time,
         step)`` or ``get_outputs()``, or the ``transfer()`` of each of its
-        outgoing links; the compiled loop makes the same FMI calls and copies.
+        outgoing links; the compiled loop (:class:`cosim.compiled.CompiledLoop`,
+        whose ``run`` is the same) makes the same FMI calls and copies.
         """
         ratios = dict(self.ratios)
         base_step = self.base_step
-        bound = []  # (ratio, operation as a function of the time), in order
+        # runs of consecutive operations with the same ratio, due together: (ratio, [(function, step size or 0)]),
+        # a transfer one function per link, a step the only one with a size (ratio * h > 0)
+        groups: List[Tuple[int, list]] = []
         for action, name in self.operations:
             slave, ratio = system.slaves[name], ratios[name]
             if action == Action.SET_INPUTS:
-                run = _ignoring_time(slave.set_inputs)
+                calls = [(slave.set_inputs, 0.0)]
             elif action == Action.DO_STEP:
-                run = _stepping(slave.do_step, ratio * base_step)
+                calls = [(slave.do_step, ratio * base_step)]
             elif action == Action.GET_OUTPUTS:
-                run = _ignoring_time(slave.get_outputs)
+                calls = [(slave.get_outputs, 0.0)]
             else:
-                run = _transferring([link.transfer for link in system.outgoing[name]])
-            bound.append((ratio, run))
+                calls = [(link.transfer, 0.0) for link in system.outgoing[name]]
+            if groups and groups[-1][0] == ratio:
+                groups[-1][1].extend(calls)
+            else:
+                groups.append((ratio, calls))
 
-        def step(tick: int) -> None:
-            time = tick * base_step
-            for ratio, run in bound:
-                if tick % ratio == 0:
-                    run(time)
+        def run(first_tick: int, stop_tick: int) -> None:
+            for tick in range(first_tick, stop_tick):
+                time = tick * base_step
+                for ratio, calls in groups:
+                    if tick % ratio == 0:
+                        for function, step_size in calls:
+                            if step_size:
+                                function(time, step_size)
+                            else:
+                                function()
 
-        return step
-
-
-def _ignoring_time(call: Callable[[], None]) -> Callable[[float], None]:
-    return lambda time: call()
-
-
-def _stepping(do_step: Callable[[float, float], None], step_size: float) -> Callable[[float], None]:
-    return lambda time: do_step(time, step_size)
-
-
-def _transferring(transfers: List[Callable[[], None]]) -> Callable[[float], None]:
-    def transfer(time: float) -> None:
-        for link_transfer in transfers:
-            link_transfer()
-
-    return transfer
+        return run
 
 
 class Algorithm:
@@ -152,10 +147,10 @@ class Algorithm:
 
     A subclass gives :meth:`operations`, the order of one tick, and its
     ``name``; the plan follows.  :class:`cosim.execution.Execution` executes
-    the plan in C when it can (:mod:`cosim.compiled`), else calls
-    :meth:`step`.  An algorithm whose tick is not a plan of this clock
-    overrides :meth:`step` and sets :attr:`plan` to None: it then runs in
-    Python only.
+    the plan itself, in C when it can (:mod:`cosim.compiled`), else through
+    :meth:`StepPlan.bind`.  An algorithm whose tick is no plan of this clock
+    sets :attr:`plan` to None and overrides :meth:`step`, which the Python
+    loop then calls.
     """
 
     name = ""
@@ -164,7 +159,7 @@ class Algorithm:
         self.base_step = base_step
         self.plan: Optional[StepPlan] = StepPlan.of(base_step, {name: ratios[name] for name in system.slaves},
                                                     self.operations(list(system.slaves)))
-        self._tick = self.plan.bind(system)
+        self._run = self.plan.bind(system)
 
     @staticmethod
     def operations(components: List[str]) -> List[Operation]:
@@ -172,8 +167,8 @@ class Algorithm:
         raise NotImplementedError
 
     def step(self, tick: int) -> None:
-        """Do the operations of ``tick``."""
-        self._tick(tick)
+        """Do the operations of ``tick`` (outside a run: :class:`cosim.execution.Execution` executes the plan)."""
+        self._run(tick, tick + 1)
 
 
 class GaussSeidel(Algorithm):

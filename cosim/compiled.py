@@ -263,7 +263,7 @@ class CompiledLoop:
         slave.time = plan.members[position].time
         call = (slave.do_step_call if action == Action.DO_STEP else
                 (slave.set_calls if action == Action.SET_INPUTS else slave.get_calls)[plan.failed_call])
-        slave.raise_step_failure(call, plan.failed_status)
+        slave.raise_step_failure(call.name, plan.failed_status)
 
 
 def compiled_loop(plan: StepPlan, system, recorder=None) -> Optional[CompiledLoop]:

@@ -27,7 +27,8 @@ class Execution:
        for each observer, in order, at the ticks its ``next_call`` names
        (every tick unless it says otherwise).  The plan runs in C when the
        compiled loop is there (:mod:`cosim.compiled`), else in Python
-       (``algorithm.step``, also for an algorithm without a plan); in C the rows of the first observer that offers
+       (:meth:`StepPlan.bind <cosim.algorithm.StepPlan.bind>`; an algorithm
+       without a plan, through its ``step``); in C the rows of the first observer that offers
        its ``row_layout`` (a recorder of every output at every tick) are
        made there too, and C runs on between the ticks the others name;
     3. ``observer.finished(system, stop_tick)`` for each observer;
@@ -52,13 +53,14 @@ class Execution:
             for observer in observers:
                 observer.initialized(system, first_tick)
             recorded = next((observer for observer in observers if observer.row_layout() is not None), None)
-            plan = self.algorithm.plan  # None: an algorithm that is no plan, stepped in Python
+            plan = self.algorithm.plan  # None: an algorithm that is no plan, stepped in Python by its step
             loop = compiled_loop(plan, system, recorded) if plan is not None else None
             started = time.perf_counter()
-            if loop is None:
-                self._stepped(_in_python(self.algorithm.step), observers, first_tick, stop_tick)
-            else:
+            if loop is not None:
                 self._stepped(loop.run, [o for o in observers if o is not recorded], first_tick, stop_tick)
+            else:
+                run = plan.bind(system) if plan is not None else _in_python(self.algorithm.step)
+                self._stepped(run, observers, first_tick, stop_tick)
             self.step_time = time.perf_counter() - started
             for observer in observers:
                 observer.finished(system, stop_tick)
@@ -72,7 +74,10 @@ class Execution:
         wanted = [[observer, observer.next_call(first_tick)] for observer in observers]
         tick = first_tick
         while tick < stop_tick:
-            until = min([stop_tick] + [when for _, when in wanted if when is not None])
+            until = stop_tick
+            for _, when in wanted:
+                if when is not None and when < until:
+                    until = when
             run(tick, until)
             tick = until
             for entry in wanted:

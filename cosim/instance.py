@@ -191,37 +191,36 @@ class Slave:
                                                                            self.outputs.values[kind]), f"fmi2Get{kind}")
                                for kind, refs in self.outputs.references.items())
 
-    def raise_step_failure(self, call: BoundCall, status: int):
-        """Raise the :class:`FmuError` of ``call``, one of this slave's step calls, that returned ``status``.
+    def raise_step_failure(self, function: str, status: int):
+        """Raise the :class:`FmuError` of the step call named ``function`` (``fmi2DoStep``...) that returned ``status``.
 
         Marks the instance failed; a call interrupted by a signal raises
         :class:`Interrupted` instead.  The compiled loop's failures come here too.
         """
         self.failed = True
         self._raise_if_interrupted()
-        what = "doStep" if call is self.do_step_call else call.name
+        what = "doStep" if function == "fmi2DoStep" else function
         label = _STATUS[status].lower() if 0 <= status < 6 else str(status)
         raise FmuError(f"{self.name}: {what} failed at t = {self.time!r} s{self._last_error()} "
-                       f"({what} returned {label})", self.name, call.name, self.time, label, self._model_message())
+                       f"({what} returned {label})", self.name, function, self.time, label, self._model_message())
 
     def set_inputs(self) -> None:
-        for call in self.set_calls:
-            status = call.function(*call.arguments)
+        for function, arguments, name in self.set_calls:
+            status = function(*arguments)
             if status > fmi2Warning:
-                self.raise_step_failure(call, status)
+                self.raise_step_failure(name, status)
 
     def do_step(self, time: float, step_size: float) -> None:
         self.time = time
-        call = self.do_step_call
-        status = call.function(call.arguments[0], time, step_size, fmi2True)
+        status = self.do_step_call.function(self.fmu.component, time, step_size, fmi2True)
         if status > fmi2Warning:
-            self.raise_step_failure(call, status)
+            self.raise_step_failure("fmi2DoStep", status)
 
     def get_outputs(self) -> None:
-        for call in self.get_calls:
-            status = call.function(*call.arguments)
+        for function, arguments, name in self.get_calls:
+            status = function(*arguments)
             if status > fmi2Warning:
-                self.raise_step_failure(call, status)
+                self.raise_step_failure(name, status)
 
     # state
 

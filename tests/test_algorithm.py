@@ -107,9 +107,7 @@ def test_the_python_loop_executes_the_plan_it_is_given_whatever_its_order():
     calls = []
     system, _, _ = chain(calls)
     plan = StepPlan.of(0.5, {"a": 2, "b": 1}, [(STEP, "b"), (GET, "a"), (TRANSFER, "a"), (SET, "b")])
-    step = plan.bind(system)
-    for tick in range(3):
-        step(tick)
+    plan.bind(system)(0, 3)
     assert calls == [("step", "b", 0.0, 0.5), ("get", "a"), ("transfer", "a", "b"), ("set", "b"),
                      ("step", "b", 0.5, 0.5), ("set", "b"),
                      ("step", "b", 1.0, 0.5), ("get", "a"), ("transfer", "a", "b"), ("set", "b")]
