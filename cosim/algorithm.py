@@ -96,7 +96,7 @@ class StepPlan(NamedTuple):
                 raise CosimError(f"step plan: the step ratio of {name} is {ratio!r}, not a whole number >= 1")
         for operation in operations:
             if operation.component not in ratios:
-                raise CosimError(f"step plan: {Action(operation.action).name} names '{operation.component}', "
+                raise CosimError(f"step plan: {operation.action.name} names '{operation.component}', "
                                  f"which has no step ratio{suggest(operation.component, ratios)}")
         return cls(base_step, tuple(ratios.items()), operations)
 

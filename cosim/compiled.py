@@ -267,9 +267,12 @@ class CompiledLoop:
 
 
 def compiled_loop(plan: StepPlan, system, recorder=None) -> Optional[CompiledLoop]:
-    """The compiled loop of ``plan`` over ``system`` recording every output of every tick into ``recorder``
-    (an observer whose ``row_layout()`` is not None, or None: recording nothing), or None when there is none
-    (see :func:`unavailable_reason`; the fake slaves of the tests are no FMU instances)."""
+    """The compiled loop of ``plan`` over ``system``, or None when there is none (see :func:`unavailable_reason`).
+
+    ``recorder`` is the observer whose :meth:`~cosim.observers.Observer.row_layout`
+    it fills at every tick, or None (it records nothing).  A system with a
+    slave that is no FMU instance (the fakes of the tests) has no compiled loop.
+    """
     if unavailable_reason() is not None or not all(isinstance(slave, Slave) for slave in system.slaves.values()):
         return None
     return CompiledLoop(_library()[0], plan, system, recorder)

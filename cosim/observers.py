@@ -59,7 +59,7 @@ class Observer:
         """
         return tick + 1
 
-    def row_layout(self) -> Optional["RowLayout"]:
+    def row_layout(self) -> Optional[RowLayout]:
         """The arrays a compiled loop may fill at every tick in place of :meth:`step_complete`; None (the default).
 
         An observer that offers them is a recorder of every output at every

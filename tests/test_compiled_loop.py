@@ -186,6 +186,21 @@ def test_observers_are_called_at_the_same_ticks_with_the_same_values_from_both_l
     assert [tick for tick, _ in seen] == list(range(1, 61) if period is None else range(7, 61, 7))
 
 
+def test_a_recorder_of_some_outputs_at_some_ticks_is_an_observer_between_compiled_steps(ssp_path, monkeypatch):
+    """It offers no row layout: C steps, and stops after every step for the event detector, which then follows the
+    Boolean outputs itself; the recorder keeps every tenth tick."""
+    calls = []
+    original = compiled.CompiledLoop.run
+    monkeypatch.setattr(compiled.CompiledLoop, "run", lambda self, a, b: calls.append(b - a) or original(self, a, b))
+    fast, slow = _both(monkeypatch, ssp_path=ssp_path, stop_time=20.0, output_interval=0.5,
+                       output_variables=["vehicle.attitude", "sensor.in_range"],
+                       overrides=["vehicle.initial_rate=0.05"])
+    assert calls and max(calls) == 1
+    assert _same(fast.data, slow.data) and len(fast.data) == 41
+    assert fast.data.dtype.names == ("time", "vehicle.attitude", "sensor.in_range")
+    assert [str(e) for e in fast.events] == [str(e) for e in slow.events] and fast.events
+
+
 def test_the_c_formatter_writes_every_double_as_python_formats_it():
     """The CSV's "%.17g" in C (a 128-bit fast path for 1e-15 <= |x| < 1e17, printf elsewhere) against Python's."""
     library = compiled._library()[0]
