@@ -28,9 +28,10 @@ class Execution:
        (every tick unless it says otherwise).  The plan runs in C when the
        compiled loop is there (:mod:`cosim.compiled`), else in Python
        (:meth:`StepPlan.bind <cosim.algorithm.StepPlan.bind>`; an algorithm
-       without a plan, through its ``step``); in C the rows of the first observer that offers
-       its ``row_layout`` (a recorder of every output at every tick) are
-       made there too, and C runs on between the ticks the others name;
+       without a plan, through its ``step``).  In C the rows of the first
+       observer that offers its ``row_layout`` (a recorder of every output
+       at every tick) are made there too, and C runs on between the ticks
+       the others name;
     3. ``observer.finished(system, stop_tick)`` for each observer;
     4. if anything above raised (an FMU error, an observer's, Ctrl-C):
        ``observer.abandoned(system)`` for each observer, then the exception

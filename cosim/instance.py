@@ -183,16 +183,17 @@ class Slave:
 
     def _bind_step_calls(self) -> None:
         dll, component = self.fmu.dll, self.fmu.component
-        self.set_calls = tuple(BoundCall(getattr(dll, f"fmi2Set{kind}"), (component, refs, len(refs),
-                                                                           self.inputs.values[kind]), f"fmi2Set{kind}")
-                               for kind, refs in self.inputs.references.items())
+
+        def bound(prefix: str, buffers: _Buffers) -> tuple:
+            return tuple(BoundCall(getattr(dll, prefix + kind), (component, refs, len(refs), buffers.values[kind]),
+                                   prefix + kind) for kind, refs in buffers.references.items())
+
+        self.set_calls = bound("fmi2Set", self.inputs)
         self.do_step_call = BoundCall(dll.fmi2DoStep, (component,), "fmi2DoStep")
-        self.get_calls = tuple(BoundCall(getattr(dll, f"fmi2Get{kind}"), (component, refs, len(refs),
-                                                                           self.outputs.values[kind]), f"fmi2Get{kind}")
-                               for kind, refs in self.outputs.references.items())
+        self.get_calls = bound("fmi2Get", self.outputs)
 
     def raise_step_failure(self, function: str, status: int):
-        """Raise the :class:`FmuError` of the step call named ``function`` (``fmi2DoStep``...) that returned ``status``.
+        """Raise the :class:`FmuError` of the step call ``function`` (``fmi2DoStep``...) that returned ``status``.
 
         Marks the instance failed; a call interrupted by a signal raises
         :class:`Interrupted` instead.  The compiled loop's failures come here too.
