@@ -110,6 +110,33 @@ def _array(archive, key: str, dtype, dimensions: int, path: Path) -> np.ndarray:
     return array
 
 
+_HEADER_READERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+
+
+def _check_members(path: Path) -> None:
+    """Refuse an archive whose arrays would take more memory than its own size, before any array is read.
+
+    :func:`save` stores every array uncompressed, so an array's bytes are in
+    the file: a compressed member (inflation) or an ``.npy`` header whose
+    shape asks for more bytes than its member holds is not a checkpoint of
+    ours, and is refused instead of allocated.
+    """
+    with zipfile.ZipFile(path) as archive:
+        for member in archive.infolist():
+            if member.compress_type != zipfile.ZIP_STORED:
+                raise CosimError(f"{path.name}: checkpoint array '{member.filename}' is compressed; cosim writes "
+                                 "them stored, so the file's size bounds what it takes to read")
+            with archive.open(member) as stream:
+                version = np.lib.format.read_magic(stream)
+                if version not in _HEADER_READERS:  # 3.0 is for structured arrays with non-ASCII names: not ours
+                    raise ValueError(f"array '{member.filename}' has .npy format {version}")
+                shape, _, dtype = _HEADER_READERS[version](stream)
+                needed = math.prod(shape) * dtype.itemsize
+                if dtype.hasobject or needed != member.file_size - stream.tell():
+                    raise CosimError(f"{path.name}: checkpoint array '{member.filename}' declares {needed} bytes "
+                                     f"of {dtype} but holds {member.file_size - stream.tell()}")
+
+
 def load(path) -> Checkpoint:
     """Read a checkpoint written by :func:`save`; anything else is a :class:`CosimError`.
 
@@ -120,6 +147,7 @@ def load(path) -> Checkpoint:
     if not path.is_file():
         raise CosimError(f"{path}: {'a folder, not a checkpoint file' if path.is_dir() else 'no such checkpoint file'}")
     try:
+        _check_members(path)
         with np.load(path, allow_pickle=False) as archive:
             header = json.loads(_array(archive, "configuration", np.uint8, 1, path).tobytes().decode())
             if not isinstance(header, dict) or header.get("format") != FORMAT:

@@ -13,7 +13,7 @@ import numpy as np
 
 from cosim import ssp
 from cosim.errors import CosimError
-from cosim.limits import MAX_RUNS
+from cosim.limits import MAX_CAMPAIGN_FILE_BYTES, MAX_RUNS
 from cosim.system import load_fmu
 
 if sys.version_info >= (3, 11):
@@ -173,6 +173,10 @@ def load_campaign(path) -> Campaign:
     if path.is_dir():
         raise CosimError(f"{path}: a folder, not a campaign file")
     try:
+        size = path.stat().st_size
+        if size > MAX_CAMPAIGN_FILE_BYTES:
+            raise CosimError(f"{where}: {size} bytes, more than a campaign file may have "
+                             f"({MAX_CAMPAIGN_FILE_BYTES}, cosim.limits.MAX_CAMPAIGN_FILE_BYTES); refused")
         document = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise CosimError(f"{path}: no such campaign file") from None
@@ -183,6 +187,8 @@ def load_campaign(path) -> Campaign:
         raise CosimError(f"{path}: cannot be read ({error.strerror or error})") from None
     except tomllib.TOMLDecodeError as error:
         raise CosimError(f"{where}: not valid TOML ({error})") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise CosimError(f"{where}: arrays or tables nested too deep for a campaign file") from None
     unknown = sorted(set(document) - _SECTIONS)
     if unknown:
         _fail(where, f"unknown section [{unknown[0]}]{ssp.suggest(unknown[0], _SECTIONS)}")
