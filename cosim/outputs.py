@@ -14,11 +14,11 @@ import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Dict, Iterator, Tuple
+from typing import Dict, Iterable, Iterator, Tuple
 
 from .errors import CosimError
 
-__all__ = ["LOCK", "check_file", "check_folder", "hold"]
+__all__ = ["LOCK", "check_distinct", "check_file", "check_folder", "hold"]
 
 #: The lock file of an output folder while a process writes into it.
 LOCK = ".cosim.lock"
@@ -54,6 +54,41 @@ def check_file(path, what: str) -> Path:
         raise CosimError(f"{what} {path}: not a regular file")
     _refuse_folder(path.parent, what, path)
     return path
+
+
+def _identity(path: Path):
+    """What makes two names one file: the device and inode of an existing file, else the resolved path."""
+    resolved = Path(os.path.realpath(path))
+    try:
+        status = os.stat(resolved)
+        return ("inode", status.st_dev, status.st_ino)
+    except OSError:
+        return ("path", str(resolved))
+
+
+def check_distinct(inputs: Iterable[Tuple[str, Path]], written: Iterable[Tuple[str, Path]]) -> None:
+    """Refuse, before anything runs, a file to write that is also a file read or another file written.
+
+    Every path is resolved (symbolic links, ``..``, hard links through the inode of a file that
+    exists), so two spellings of one file are one file. ``inputs`` and ``written`` are (what, path)
+    pairs, ``what`` naming the option or key in the message, e.g. ``("--checkpoint", path)``. A
+    file written inside an input that is a file (``run.ssp/x``) cannot be made and is refused too.
+    """
+    inputs, written = [(what, Path(p)) for what, p in inputs], [(what, Path(p)) for what, p in written]
+    seen = {}
+    for what, path in inputs:
+        seen.setdefault(_identity(path), (what, path, "read"))
+    for what, path in written:
+        identity = _identity(path)
+        if identity in seen:
+            other_what, other, verb = seen[identity]
+            raise CosimError(f"{what} {path}: the same file as {other_what} {other}, which this command "
+                             f"{'reads' if verb == 'read' else 'also writes'}; choose another path")
+        seen[identity] = (what, path, "written")
+        for other_what, other in inputs:
+            resolved, input_file = Path(os.path.realpath(path)), Path(os.path.realpath(other))
+            if input_file.is_file() and input_file in resolved.parents:
+                raise CosimError(f"{what} {path}: inside {other_what} {other}, which is a file this command reads")
 
 
 def _owner(lock: Path) -> str:
