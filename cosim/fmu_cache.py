@@ -8,7 +8,8 @@ once (its ``__pycache__``: importing it from source is most of what
 instantiating an FMU first costs) and a marker written last that holds its
 unpacked size.  A later process (another run, a campaign or ``cosim
 reproduce`` worker) only reads its modelDescription.  A folder appears
-complete or not at all (extracted beside it, then renamed); folders no
+complete or not at all (extracted beside it in a :func:`cosim.scratch.partial_folder`,
+then renamed; one left by a killed process is removed by the next that adds one); folders no
 process has used for 30 days are removed when a new one is added.  Where the
 cache cannot be written, ``load_fmu`` extracts into the process's temporary
 folder as before (:mod:`cosim.scratch`).
@@ -18,11 +19,11 @@ from __future__ import annotations
 import compileall
 import os
 import shutil
-import tempfile
 import time
 from pathlib import Path
 from typing import Optional, Tuple
 
+from .scratch import partial_folder, release
 from .ssp import extract_archive
 
 __all__ = ["add", "cache_root", "cached"]
@@ -65,24 +66,19 @@ def add(fmu_path: Path, digest: str, unpacked: int, allowance: int) -> Optional[
     """Extract the checked FMU ``fmu_path`` into the cache; its folder, or None when the cache cannot be written."""
     folder = cache_root() / digest[:32]
     try:
-        folder.parent.mkdir(parents=True, exist_ok=True)
-        partial = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}."))
-    except OSError:
-        return None
-    try:
-        extract_archive(fmu_path, partial, allowance)
-        # compiled now, whatever PYTHONDONTWRITEBYTECODE says: every later process imports it
-        compileall.compile_dir(str(partial / "resources"), quiet=2)
-        (partial / MARKER).write_text(f"{unpacked}\n{fmu_path.name}\n")
-        try:
-            partial.rename(folder)
-        except OSError:  # another process added it first (theirs is the same content), or a broken one is there
-            if cached(digest) is None:
-                shutil.rmtree(folder, ignore_errors=True)
+        with partial_folder(folder.parent) as partial:
+            extract_archive(fmu_path, partial, allowance)
+            # compiled now, whatever PYTHONDONTWRITEBYTECODE says: every later process imports it
+            compileall.compile_dir(str(partial / "resources"), quiet=2)
+            (partial / MARKER).write_text(f"{unpacked}\n{fmu_path.name}\n")
+            release(partial)
+            try:
                 partial.rename(folder)
+            except OSError:  # another process added it first (theirs is the same content), or a broken one is there
+                if cached(digest) is None:
+                    shutil.rmtree(folder, ignore_errors=True)
+                    partial.rename(folder)
         _prune(folder.parent)
         return folder
     except OSError:
         return None
-    finally:
-        shutil.rmtree(partial, ignore_errors=True)

@@ -7,6 +7,12 @@ a multiprocessing worker's (whose ``atexit`` handlers never run) and after an
 interruption.  A process killed outright cannot remove it; the folder then
 holds a lock file that no living process holds any more, and the next
 process that makes its own folder removes it.
+
+A file or folder made in a shared place and renamed into it when complete
+(a cache entry, a compiled library, a built FMU) is made in a
+:func:`partial_folder` there, which works the same way: locked while its
+process lives, removed when it is done, and by the next process that makes
+one in the same place after a kill.
 """
 from __future__ import annotations
 
@@ -14,15 +20,21 @@ import fcntl
 import os
 import shutil
 import tempfile
+import time
+from contextlib import contextmanager
 from multiprocessing import util
 from pathlib import Path
-from typing import Dict, Optional, Tuple
+from typing import Dict, Iterator, Optional, Tuple
 
-__all__ = ["PREFIX", "process_folder", "remove_process_folder", "remove_stale"]
+__all__ = ["PARTIAL", "PREFIX", "partial_folder", "process_folder", "release", "remove_process_folder", "remove_stale"]
 
 #: Name prefix of every process folder, in the temporary directory.
 PREFIX = "cosim_"
+#: Name prefix of a partial folder, in the place its contents are renamed into.
+PARTIAL = ".cosim-partial_"
 _LOCK = ".lock"
+_MAKING = f".{PREFIX}new_"  # a folder between its making and its lock: the sweep leaves it a minute
+_MAKING_SECONDS = 60
 _folders: Dict[str, Tuple[int, Path, object]] = {}  # temporary directory -> (pid, folder, open lock file)
 
 
@@ -36,9 +48,10 @@ def _lock(path: Path):
     return stream
 
 
-def remove_stale(root: Optional[Path] = None) -> None:
-    """Remove the folders of processes that were killed (their lock is free), in ``root`` (default: $TMPDIR)."""
-    for folder in Path(root or tempfile.gettempdir()).glob(f"{PREFIX}*_*"):
+def remove_stale(root: Optional[Path] = None, pattern: str = f"{PREFIX}*_*") -> None:
+    """Remove the folders matching ``pattern`` in ``root`` (default: $TMPDIR) whose process was killed (their lock is free)."""
+    root = Path(root or tempfile.gettempdir())
+    for folder in root.glob(pattern):
         lock = folder / _LOCK
         try:
             held = _lock(lock) if lock.is_file() else None
@@ -47,6 +60,32 @@ def remove_stale(root: Optional[Path] = None) -> None:
         if held is not None:
             shutil.rmtree(folder, ignore_errors=True)
             held.close()
+    for folder in root.glob(f"{_MAKING}*"):  # killed between mkdtemp and its lock
+        try:
+            if time.time() - folder.stat().st_mtime > _MAKING_SECONDS and _lock_is_free(folder / _LOCK):
+                shutil.rmtree(folder, ignore_errors=True)
+        except OSError:
+            continue
+
+
+def _lock_is_free(path: Path) -> bool:
+    if not path.exists():
+        return True
+    held = _lock(path)
+    if held is None:
+        return False
+    held.close()
+    return True
+
+
+def _locked_folder(root: Path, name: str):
+    """(a new folder ``root/name<random>``, its held lock): made under a name the sweep ignores, locked,
+    then renamed, so a folder the sweep can see is always locked while its process lives."""
+    making = Path(tempfile.mkdtemp(prefix=_MAKING, dir=root))
+    stream = _lock(making / _LOCK)
+    folder = root / f"{name}{making.name[len(_MAKING):]}"
+    making.rename(folder)
+    return folder, stream
 
 
 def process_folder() -> Path:
@@ -59,16 +98,36 @@ def process_folder() -> Path:
     if entry is not None and entry[0] == os.getpid() and entry[1].is_dir():
         return entry[1]
     remove_stale(Path(root))
-    # made under a name the sweep ignores, locked, then renamed: a folder the sweep can see
-    # is always locked while its process lives
-    making = Path(tempfile.mkdtemp(prefix=f".{PREFIX}new_", dir=root))
-    stream = _lock(making / _LOCK)
-    folder = Path(root) / f"{PREFIX}{os.getpid()}_{making.name.rsplit('_', 1)[-1]}"
-    making.rename(folder)
+    folder, stream = _locked_folder(Path(root), f"{PREFIX}{os.getpid()}_")
     _folders[root] = (os.getpid(), folder, stream)
     # multiprocessing runs its finalizers at exit in the main process and in its workers alike
     util.Finalize(None, remove_process_folder, args=(root,), exitpriority=1)
     return folder
+
+
+@contextmanager
+def partial_folder(parent) -> Iterator[Path]:
+    """A new folder in ``parent`` to make something in and rename it into ``parent`` when complete.
+
+    Removed when the block ends (what was renamed out of it stays); after a
+    kill, by the next process that makes a partial folder in ``parent``. The
+    folder itself may be renamed to become the finished thing: call
+    :func:`release` on it first, so that it carries no lock.
+    """
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(parent, f"{PARTIAL}*")
+    folder, stream = _locked_folder(parent, f"{PARTIAL}{os.getpid()}_")
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+        stream.close()
+
+
+def release(folder: Path) -> None:
+    """Take the lock file out of a :func:`partial_folder` that is about to be renamed into its final name."""
+    (Path(folder) / _LOCK).unlink(missing_ok=True)
 
 
 def remove_process_folder(root: Optional[str] = None) -> None:

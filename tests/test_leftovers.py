@@ -1,0 +1,84 @@
+"""Nothing a killed process made survives the next cosim process (issue 22, item 5): temporary and partial folders."""
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from cosim import fmu_cache, scratch
+
+_MAKE_AND_WAIT = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from cosim import scratch
+    kind, parent = sys.argv[1], Path(sys.argv[2])
+    if kind == "partial":
+        held = scratch.partial_folder(parent)  # entered and never left: the process dies inside it
+        (held.__enter__() / "half.bin").write_bytes(b"x" * 1000)
+    else:
+        import tempfile
+        tempfile.tempdir = str(parent)
+        (scratch.process_folder() / "extracted").mkdir()
+    print("ready", flush=True)
+    time.sleep(60)
+""")
+
+
+def _killed_while_holding(kind, parent):
+    child = subprocess.Popen([sys.executable, "-c", _MAKE_AND_WAIT, kind, str(parent)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        made = set(parent.iterdir())
+        assert made, "the child made nothing"
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    return made
+
+
+def test_a_partial_folder_of_a_killed_process_is_removed_by_the_next_one_made_there(tmp_path):
+    left = _killed_while_holding("partial", tmp_path)
+    assert {p.name.startswith(scratch.PARTIAL) for p in left} == {True}
+    with scratch.partial_folder(tmp_path) as mine:
+        assert set(tmp_path.iterdir()) == {mine}
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_living_process_keeps_its_partial_folder(tmp_path):
+    with scratch.partial_folder(tmp_path) as first:
+        with scratch.partial_folder(tmp_path) as second:  # the sweep of the second spares the held first
+            assert first.is_dir() and second.is_dir() and first != second
+
+
+def test_the_temporary_folder_of_a_killed_process_is_removed_by_the_next_process(tmp_path, monkeypatch):
+    left = _killed_while_holding("process", tmp_path)
+    assert len(left) == 1 and next(iter(left)).name.startswith(scratch.PREFIX)
+    scratch.remove_stale(tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_killed_between_its_making_and_its_lock_goes_after_a_minute(tmp_path):
+    stale = tmp_path / ".cosim_new_abc"
+    stale.mkdir()
+    scratch.remove_stale(tmp_path)
+    assert stale.is_dir()  # perhaps a process that is about to lock it
+    old = time.time() - 120
+    os.utime(stale, (old, old))
+    scratch.remove_stale(tmp_path)
+    assert not stale.exists()
+
+
+def test_a_cache_entry_half_extracted_by_a_killed_process_is_removed_and_redone(tmp_path, monkeypatch, fmu_paths):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    root = fmu_cache.cache_root()
+    root.mkdir(parents=True)
+    _killed_while_holding("partial", root)
+    fmu = fmu_paths["Autocollimator"]
+    digest = "f" * 64
+    folder = fmu_cache.add(fmu, digest, 1, 1 << 30)
+    assert folder is not None and fmu_cache.cached(digest) == (folder, 1)
+    assert sorted(p.name for p in root.iterdir()) == [folder.name]
+    assert not (folder / ".lock").exists()
