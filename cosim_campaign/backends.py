@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import select
 import shutil
 import signal
 import tempfile
+import threading
+import time
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Optional
 
 from cosim.errors import CosimError
-from cosim.scratch import process_folder, remove_stale
+from cosim.scratch import process_folder, remove_process_folder, remove_stale
 
 from .execution import RunOutcome, execute_run, lost_outcome, one_line
 from .seeds import RunSpec
@@ -40,11 +43,46 @@ def _worker_count(workers: Optional[int]) -> int:
 _worker_ssp = b""  # a local worker's copy of the campaign's .ssp bytes, sent once when it starts
 
 
-def _start_worker(ssp_bytes: bytes) -> None:
+def _start_worker(ssp_bytes: bytes, campaign_pid: int) -> None:
     """A local worker: Ctrl-C in a terminal reaches it too, but it is the campaign's process that stops it."""
     global _worker_ssp
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker_ssp = ssp_bytes
+    threading.Thread(target=_end_with, args=(campaign_pid,), name="end-with-campaign", daemon=True).start()
+
+
+def _end_with(pid: int) -> None:
+    """End this worker as soon as the campaign's process ``pid`` is gone, however it went (SIGKILL too).
+
+    Nothing else would: a worker waits on its call queue, whose write end
+    every worker holds too, and the fork server lives while a worker holds
+    its pipe (and the resource tracker while either does), so all of them
+    outlived a killed campaign. With the workers gone, the other two end by
+    themselves. A pidfd wakes the thread the moment ``pid`` exits; where
+    the kernel has none (before Linux 5.3), it looks every 0.2 s.
+    """
+    try:
+        watched = os.pidfd_open(pid)
+    except ProcessLookupError:
+        watched = None  # gone already
+    except (AttributeError, OSError):
+        while _alive(pid):
+            time.sleep(0.2)
+        watched = None
+    if watched is not None:
+        select.select([watched], [], [])
+    remove_process_folder()
+    os._exit(1)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # a process of another user took the number: ours is gone
+        return False
+    return True
 
 
 def _in_worker(task: Task, item):
@@ -100,7 +138,7 @@ class LocalBackend:
         else:
             context = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
-                                   initargs=(ssp_bytes,))
+                                   initargs=(ssp_bytes, os.getpid()))
         try:
             pool.submit(_ready).result()
         except (BrokenProcessPool, OSError):  # a worker died, or the fork server that starts them did

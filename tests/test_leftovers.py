@@ -82,3 +82,51 @@ def test_a_cache_entry_half_extracted_by_a_killed_process_is_removed_and_redone(
     assert folder is not None and fmu_cache.cached(digest) == (folder, 1)
     assert sorted(p.name for p in root.iterdir()) == [folder.name]
     assert not (folder / ".lock").exists()
+
+
+def _marked_processes(mark):
+    """Pids of the processes whose environment carries ``mark``: a campaign's process and all it started."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/environ", "rb") as stream:
+                    if mark.encode() in stream.read():
+                        found.append(int(entry))
+            except OSError:
+                continue
+    return found
+
+
+#: how long the processes a killed campaign started may take to end: a worker ends at once (its pidfd
+#: wakes it), the fork server when it next looks at its pipe, which it does only after importing its
+#: preloaded modules (a second or two on a busy machine), the resource tracker when both have gone
+ENDED_WITHIN = 5.0
+
+
+@pytest.mark.parametrize("when, delay", [("starting", 0.3), ("first runs", 0.0), ("in full flow", 0.7),
+                                         ("later", 2.0)])
+def test_a_campaign_sigkilled_leaves_no_worker_fork_server_or_tracker_running(ssp_path, tmp_path, when, delay):
+    mark = f"COSIM_LEFTOVER_TEST={os.getpid()}_{when.replace(' ', '_')}"
+    campaign_file = tmp_path / "c.toml"
+    campaign_file.write_text(f'[campaign]\nname = "k"\nssp = "{ssp_path}"\nstop_time = 200.0\nruns = 40\nseed = 1\n'
+                             'seeds = ["sensor.seed"]\nmetrics = ["qbar_rms_20_200"]\noutput = "out"\n')
+    environment = dict(os.environ, COSIM_LEFTOVER_TEST=mark.split("=", 1)[1])
+    child = subprocess.Popen([sys.executable, "-m", "cosim_cli", "campaign", str(campaign_file), "--workers", "2"],
+                             cwd=tmp_path, env=environment, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    if when != "starting":  # the campaign, its tracker, its fork server and a worker at least
+        deadline = time.monotonic() + 60
+        while len(_marked_processes(mark)) < 4 and time.monotonic() < deadline and child.poll() is None:
+            time.sleep(0.05)
+    time.sleep(delay)
+    started = _marked_processes(mark)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    deadline = time.monotonic() + ENDED_WITHIN
+    while _marked_processes(mark) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = _marked_processes(mark)
+    for pid in left:  # not to leave them to the rest of the suite
+        os.kill(pid, signal.SIGKILL)
+    assert when == "starting" or len(started) >= 4, f"no worker had started: {child.stderr.read()}"
+    assert not left, [open(f"/proc/{pid}/cmdline", "rb").read()[:120] for pid in left if os.path.exists(f"/proc/{pid}")]
