@@ -8,6 +8,6 @@ Python code as one private package (:mod:`.private_package`), the native layer
 compiled from ``fmu_runtime/fmi2_python.c`` (:mod:`.native`) and a GUID
 derived from all of it (:mod:`cosim.content_guid`).
 """
-from .builder import FMU_SOURCES, FmuSource, build_all, build_fmu, build_ssp, kite_ssp_path
+from .builder import FMU_SOURCES, FmuSource, build_all, build_fmu, build_ssp, is_current, kite_ssp_path
 
-__all__ = ["FMU_SOURCES", "FmuSource", "build_all", "build_fmu", "build_ssp", "kite_ssp_path"]
+__all__ = ["FMU_SOURCES", "FmuSource", "build_all", "build_fmu", "build_ssp", "is_current", "kite_ssp_path"]

@@ -18,7 +18,7 @@ import sys
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Optional, Tuple
+from typing import Callable, Iterable, Optional, Tuple
 from xml.etree import ElementTree as ET
 
 from cosim import __version__
@@ -29,8 +29,8 @@ from .model_description import model_description
 from .native import native_library
 from .private_package import package_members
 
-__all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "build_all", "build_fmu", "build_ssp", "cache_key", "default_output",
-           "kite_ssp_path", "slave_class", "write_zip"]
+__all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "STAMP", "build_all", "build_fmu", "build_ssp", "cache_key",
+           "default_output", "is_current", "kite_ssp_path", "slave_class", "write_zip"]
 
 _HERE = Path(__file__).resolve().parent
 #: The source checkout this package runs from (an editable install), or None for an installed wheel.
@@ -155,7 +155,7 @@ def cache_key() -> str:
     roots += [Path(pythonfmu.__file__).parent, SSP_DIR]
     for root in roots:
         for path in sorted(root.rglob("*")):
-            if path.is_file() and path.suffix in (".py", ".c", ".md", ".ssd", ".ssv"):
+            if path.is_file() and path.suffix in (".py", ".c", ".h", ".md", ".ssd", ".ssv"):
                 digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:16]
 
@@ -174,21 +174,66 @@ def default_output() -> Path:
     return cache / "tethered-pointing" / cache_key()
 
 
-def build_all(out: Optional[Path] = None) -> Tuple[list, Path]:
+#: Written last into ``out/fmus`` by :func:`build_all`: the sources' :func:`cache_key`, and the FMUs, the
+#: laboratory's .ssp and the KITE .ssp it wrote, in that order, with their SHA-256.
+STAMP = ".cosim-build.json"
+
+
+def _digests(out: Path, paths) -> dict:
+    return {Path(path).relative_to(out).as_posix(): hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            for path in paths}
+
+
+def _current_build(out: Path) -> Optional[Tuple[list, Path]]:
+    """(fmu paths, ssp path) of the build in ``out`` when it is one of today's sources, else None.
+
+    Read from its stamp, not from the FMU classes: importing the models to
+    name their files would cost a run more than the check itself.
+    """
+    try:
+        stamp = json.loads((out / "fmus" / STAMP).read_text(encoding="utf-8"))
+        names = list(stamp["files"])
+        if stamp != {"key": cache_key(), "files": _digests(out, [out / name for name in names])}:
+            return None
+    except (OSError, ValueError, TypeError, KeyError):
+        return None
+    return [out / name for name in names[:-2]], out / names[-2]
+
+
+def is_current(out: Optional[Path] = None) -> bool:
+    """Whether ``out`` (default :func:`default_output`) holds a build of the sources as they are now.
+
+    It does when its stamp names today's :func:`cache_key` and every file
+    still has the bytes that build wrote: a source edited since, a file
+    removed or edited by hand (an FMU patched and re-zipped) makes it stale.
+    """
+    return _current_build(Path(out) if out is not None else default_output()) is not None
+
+
+def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], None]] = None) -> Tuple[list, Path]:
     """Build the FMUs into ``out/fmus``, the laboratory's SSP and the KITE system's into ``out/ssp``.
 
     Returns (fmu paths, the laboratory's ssp path); :func:`kite_ssp_path` gives the other.
 
-    Without ``out``: :func:`default_output`; in the per-user cache a complete
-    earlier build of the same sources is returned as it is.
+    Without ``out``: :func:`default_output`. A build that :func:`is_current`
+    is returned as it is (the same sources give the same bytes); otherwise
+    ``announce``, if given, is called with one line saying why it builds.
     """
-    cached = out is None and CHECKOUT is None
     out = Path(out) if out is not None else default_output()
-    fmus = [out / "fmus" / f"{slave_class(source).__name__}.fmu" for source in FMU_SOURCES]
-    ssp = out / "ssp" / SSP_NAME
-    if cached and ssp.is_file() and kite_ssp_path(ssp).is_file() and all(path.is_file() for path in fmus):
-        return fmus, ssp
+    current = _current_build(out)
+    if current is not None:
+        return current
+    stamp_path = out / "fmus" / STAMP
+    if announce is not None:
+        announce(f"building the FMUs and the .ssp files into {out} "
+                 f"({'their sources changed since the last build' if stamp_path.exists() else 'no build yet'})")
+    stamp_path.unlink(missing_ok=True)  # a build killed midway is never taken for current
     fmus = [build_fmu(source, out / "fmus") for source in FMU_SOURCES]
     # the two systems share the StepperTable, Autocollimator and PointingController files
-    build_ssp(fmus, SSP_DIR / KITE_FOLDER, kite_ssp_path(ssp))
-    return fmus, build_ssp(fmus, SSP_DIR, ssp)
+    kite = build_ssp(fmus, SSP_DIR / KITE_FOLDER, kite_ssp_path(out / "ssp" / SSP_NAME))
+    ssp = build_ssp(fmus, SSP_DIR, out / "ssp" / SSP_NAME)
+    stamp = {"key": cache_key(), "files": _digests(out, fmus + [ssp, kite])}
+    written = stamp_path.with_name(f"{STAMP}.{os.getpid()}.tmp")
+    written.write_text(json.dumps(stamp, indent=1), encoding="utf-8")
+    written.replace(stamp_path)
+    return fmus, ssp
