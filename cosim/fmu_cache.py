@@ -1,6 +1,6 @@
 """FMUs once checked and extracted, kept by content in a folder that later processes share.
 
-:func:`cosim.system.load_fmu` checks an FMU the first time its bytes are seen
+:func:`cosim.fmu_loader.load_fmu` checks an FMU the first time its bytes are seen
 on a machine and adds it here: extracted into a folder named by the SHA-256
 of the archive, in ``$XDG_CACHE_HOME/tethered-pointing/master/fmus``
 (``~/.cache/...``), with the bytecode of its private Python package compiled

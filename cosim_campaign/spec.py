@@ -14,7 +14,7 @@ import numpy as np
 from cosim import ssp
 from cosim.errors import CosimError
 from cosim.limits import MAX_CAMPAIGN_FILE_BYTES, MAX_RUNS
-from cosim.system import load_fmu
+from cosim.fmu_loader import load_fmu
 
 if sys.version_info >= (3, 11):
     import tomllib

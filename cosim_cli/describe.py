@@ -7,7 +7,8 @@ from typing import List
 from cosim import interruption, ssp
 from cosim.errors import CosimError
 from cosim.instance import Slave
-from cosim.system import build_system, load_fmu
+from cosim.fmu_loader import load_fmu
+from cosim.system import build_system
 
 __all__ = ["info", "validate"]
 

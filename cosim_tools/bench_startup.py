@@ -101,14 +101,14 @@ def _child(ssp_path: str, out: str, report: str, stop_time: str) -> None:
         __import__(module)
         spent[label] = time.perf_counter() - clock
         clock = time.perf_counter()
-    from cosim import compiled, fmu_cache, simulation, ssp, system
+    from cosim import compiled, fmu_cache, fmu_loader, simulation, ssp, system
     from cosim.instance import Slave
     from cosim_experiments import paper
 
     _timed(ssp, "load", spent, lambda *a: "extract the SSP, read the SSD")
-    _timed(system, "_check_archive", spent, lambda *a: "FMUs: validate, check binary and GUID")
+    _timed(fmu_loader, "_check_archive", spent, lambda *a: "FMUs: validate, check binary and GUID")
     _timed(fmu_cache, "add", spent, lambda *a: "FMUs: extract and byte-compile into the cache")
-    _timed(system, "read_model_description", spent,
+    _timed(fmu_loader, "read_model_description", spent,
            lambda *a, validate=True: None if validate else "FMUs: read the cached modelDescriptions")
     _timed(compiled, "_compile", spent, lambda *a: "compile the stepping loop (once per machine)")
     _timed(Slave, "__init__", spent, lambda *a: "instantiate the FMUs (their Python packages imported)")

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from cosim import fmu_cache, system
+from cosim import fmu_cache, fmu_loader
 from cosim.checkpoint import file_digest
 from cosim.errors import CosimError
 from cosim.scratch import process_folder
@@ -18,43 +18,43 @@ from cosim.simulation import simulate
 def cache(tmp_path, monkeypatch):
     """An empty cache, and no FMU known to this process."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(system, "_LOADED", {})
+    monkeypatch.setattr(fmu_loader, "_LOADED", {})
     return tmp_path / "cache" / "tethered-pointing" / "master" / "fmus"
 
 
 def test_a_checked_fmu_is_cached_and_a_later_process_does_not_check_it_again(cache, fmu_paths, monkeypatch):
-    description, folder, unpacked = system.load_fmu(fmu_paths["StepperTable"])
+    description, folder, unpacked = fmu_loader.load_fmu(fmu_paths["StepperTable"])
     assert os.path.dirname(folder) == str(cache) and os.path.isfile(os.path.join(folder, fmu_cache.MARKER))
-    monkeypatch.setattr(system, "_LOADED", {})  # as a new process
+    monkeypatch.setattr(fmu_loader, "_LOADED", {})  # as a new process
 
     def never(*arguments):
         raise AssertionError("checked again")
 
-    monkeypatch.setattr(system, "_check_archive", never)
-    again, same_folder, same_size = system.load_fmu(fmu_paths["StepperTable"])
+    monkeypatch.setattr(fmu_loader, "_check_archive", never)
+    again, same_folder, same_size = fmu_loader.load_fmu(fmu_paths["StepperTable"])
     assert (same_folder, same_size) == (folder, unpacked) and again.guid == description.guid
     with pytest.raises(CosimError, match="more than the"):  # the size allowance holds for a cached FMU too
-        system.load_fmu(fmu_paths["StepperTable"], allowance=unpacked - 1)
+        fmu_loader.load_fmu(fmu_paths["StepperTable"], allowance=unpacked - 1)
 
 
 def test_a_changed_fmu_is_checked_whatever_the_cache_holds(cache, fmu_paths, tmp_path):
-    system.load_fmu(fmu_paths["Autocollimator"])
+    fmu_loader.load_fmu(fmu_paths["Autocollimator"])
     changed = tmp_path / "Autocollimator.fmu"
     changed.write_bytes(fmu_paths["Autocollimator"].read_bytes()[:-30] + b"\0" * 30)  # another archive
     with pytest.raises(CosimError, match="Autocollimator.fmu"):
-        system.load_fmu(changed)
+        fmu_loader.load_fmu(changed)
     assert len(list(cache.iterdir())) == 1
 
 
 def test_runs_from_a_cold_and_a_warm_cache_and_without_one_are_the_same(ssp_path, cache, tmp_path, monkeypatch):
     cold = simulate(ssp_path, stop_time=5.0).data
-    monkeypatch.setattr(system, "_LOADED", {})
+    monkeypatch.setattr(fmu_loader, "_LOADED", {})
     warm = simulate(ssp_path, stop_time=5.0).data
     (tmp_path / "not a folder").write_text("")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "not a folder"))  # the cache cannot be created
-    monkeypatch.setattr(system, "_LOADED", {})
+    monkeypatch.setattr(fmu_loader, "_LOADED", {})
     uncached = simulate(ssp_path, stop_time=5.0)
-    assert all(entry[1].startswith(str(process_folder())) for entry in system._LOADED.values())
+    assert all(entry[1].startswith(str(process_folder())) for entry in fmu_loader._LOADED.values())
     for data in (warm, uncached.data):
         assert all(np.array_equal(cold[name], data[name]) for name in cold.dtype.names)
 
@@ -89,8 +89,8 @@ def test_folders_unused_for_30_days_go_when_one_is_added(cache, fmu_paths):
 
 def test_a_fresh_process_runs_from_the_cache_the_tests_filled(ssp_path):
     # the session's cache (tests/conftest.py) already holds the FMUs: a child process uses it as it is
-    code = ("from cosim.simulation import simulate; from cosim import fmu_cache, system; "
+    code = ("from cosim.simulation import simulate; from cosim import fmu_cache, fmu_loader; "
             f"simulate({str(ssp_path)!r}, stop_time=1.0); "
-            "print(all(e[1].startswith(str(fmu_cache.cache_root())) for e in system._LOADED.values()))")
+            "print(all(e[1].startswith(str(fmu_cache.cache_root())) for e in fmu_loader._LOADED.values()))")
     completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert completed.stdout.strip() == "True", completed.stderr

@@ -24,14 +24,14 @@ RSS_BOUND_MB = 200
 
 _READ_AND_MEASURE = textwrap.dedent("""
     import json, sys
-    from cosim import checkpoint, ssp, system
+    from cosim import checkpoint, fmu_loader, ssp
     from cosim.errors import CosimError
     kind, path = sys.argv[1], sys.argv[2]
     try:
         if kind == "ssp":
             structure = ssp.load(path)
             for name, component in structure.components.items():
-                system.load_fmu(structure.folder / component.source)
+                fmu_loader.load_fmu(structure.folder / component.source)
             message = "read"
         else:
             checkpoint.load(path)
