@@ -1,27 +1,26 @@
 """The public Python API: build the system, simulate it with typed parameters, get a result back.
 
-``import cosim`` gives :func:`build`, :func:`simulate` and :class:`Result`;
+``import cosim`` gives :func:`build`, :func:`simulate`, :class:`Result` and
+:class:`~cosim.options.RunOptions`;
 the metrics of a pointing run are in :mod:`cosim_metrics.pointing`.  This is
 the one module of the master that reaches the builder, and only when asked
 to build, so that ``cosim.simulate()`` with no ``.ssp`` runs the default system.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Sequence, Union
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from .errors import CosimError
+from .observers import Observer
+from .options import RunOptions, run_options
 from .ssp import suggest
 from .simulation import SimulationResult
 from .simulation import simulate as _simulate
 
-__all__ = ["Built", "Result", "build", "simulate"]
-
-Value = Union[bool, int, float, str]
+__all__ = ["Built", "Result", "RunOptions", "build", "simulate"]
 
 
 @dataclass(frozen=True)
@@ -108,51 +107,32 @@ class Result:
         return pandas.DataFrame.from_records(self.data).set_index("time")
 
 
-def _override(name: str, value: Value) -> str:
-    if "=" in name or "." not in name:
-        raise CosimError(f"parameters: '{name}' is not a component.variable name")
-    if isinstance(value, bool):
-        text = "true" if value else "false"
-    elif isinstance(value, (int, np.integer)):
-        text = str(int(value))
-    elif isinstance(value, (float, np.floating)):
-        if not math.isfinite(value):
-            raise CosimError(f"parameters: {name} = {value!r} is not finite")
-        text = repr(float(value))
-    elif isinstance(value, str):
-        text = value
-    else:
-        raise CosimError(f"parameters: {name} = {value!r} is a {type(value).__name__}, not a number, bool or string")
-    return f"{name}={text}"
-
-
-def simulate(ssp=None, parameters: Optional[Mapping[str, Value]] = None, parameter_set: Optional[str] = None,
-             stop_time: Optional[float] = None, step_size: Optional[float] = None,
-             outputs: Optional[Sequence[str]] = None, output_interval: Optional[float] = None,
-             algorithm: str = "gauss-seidel", **options) -> Result:
+def simulate(ssp=None, options: Optional[RunOptions] = None, *, observers: Sequence[Observer] = (),
+             **changes) -> Result:
     """Co-simulate an SSP (by default the tethered-pointing system, built on demand).
 
     Parameters
     ----------
     ssp : path, optional
         The ``.ssp``; default: :func:`build` ``().ssp``.
-    parameters : mapping, optional
-        ``{"component.variable": value}`` with numbers, bools or strings
-        (``{"vehicle.cm_offset": 3e-3, "controller.estimate_cm": False}``),
-        applied after the SSD's bindings and the parameter set.
-    parameter_set : str, optional
-        An ``.ssv`` of the archive, e.g. ``"no_cm_estimation"``.
-    stop_time, step_size : float, optional
-        Default to the SSD's default experiment.
-    outputs : sequence of str, optional
-        The outputs to record besides ``time`` (default: every output); a
-        misspelt name is refused with the closest valid ones.
-    output_interval : float, optional
-        Record every k-th communication point, ``output_interval = k * step``, and the last one.
-    algorithm : ``"gauss-seidel"`` or ``"jacobi"``
-    **options
-        Passed on to :func:`cosim.simulation.simulate` (``component_steps``,
-        ``output`` CSV, ``checkpoint``, ``resume``, ``observers``).
+    options : RunOptions, optional
+        The run's options as one value (default: the SSD's default experiment).
+    observers : sequence of :class:`cosim.observers.Observer`, optional
+        More observers of the stepping loop (a progress bar, probes).
+    **changes
+        Fields of :class:`~cosim.options.RunOptions`, replacing those of ``options``; the usual ones:
+
+        ``parameters``: ``{"component.variable": value}`` with numbers (numpy
+        scalars too), bools or strings (``{"vehicle.cm_offset": 3e-3,
+        "controller.estimate_cm": False}``), applied after the SSD's bindings
+        and the parameter set.  ``parameter_set``: an ``.ssv`` of the archive,
+        e.g. ``"no_cm_estimation"``.  ``stop_time``, ``step_size``: default to
+        the SSD's default experiment.  ``outputs``: a sequence of the outputs
+        to record besides ``time`` (default: every output); a misspelt name is
+        refused with the closest valid ones.  ``output_interval``: record
+        every k-th communication point, ``output_interval = k * step``, and the
+        last one.  ``algorithm``: ``"gauss-seidel"`` or ``"jacobi"``.  And
+        ``component_steps``, ``output`` (a CSV), ``checkpoint``, ``resume``, ``max_steps``.
 
     Returns
     -------
@@ -161,7 +141,8 @@ def simulate(ssp=None, parameters: Optional[Mapping[str, Value]] = None, paramet
     Raises
     ------
     CosimError
-        With a one-line message for every mistake in the input, an FMU's failure included.
+        With a one-line message for every mistake in the input, an FMU's failure included;
+        a :class:`~cosim.errors.CosimTypeError` (also a ``TypeError``) for an argument of a wrong type.
 
     Examples
     --------
@@ -169,14 +150,13 @@ def simulate(ssp=None, parameters: Optional[Mapping[str, Value]] = None, paramet
     >>> result.calculated_parameters["controller.K1"]  # doctest: +SKIP
     >>> cosim_metrics.pointing.window_metrics(result.data, 100.0, 200.0)["true_attitude_rms_100_200"]  # doctest: +SKIP
     """
+    options = run_options(options, **changes)  # checked before anything is built
     ssp_path = Path(ssp) if ssp is not None else build().ssp
-    overrides = [_override(name, value) for name, value in (parameters or {}).items()]
-    raw: SimulationResult = _simulate(ssp_path, parameter_set=parameter_set, overrides=overrides,
-                                      stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-                                      output_variables=outputs, output_interval=output_interval, **options)
-    data = raw.data
-    configuration = {"ssp": str(ssp_path), "parameter_set": parameter_set, "parameters": dict(parameters or {}),
-                     "stop_time": float(raw.data["time"][-1]), "step_size": raw.step_size, "algorithm": raw.algorithm,
-                     "outputs": list(outputs) if outputs is not None else None, "output_interval": output_interval}
-    return Result(np.ascontiguousarray(data), dict(raw.calculated_parameters), dict(raw.parameters), configuration,
-                  raw.events, raw.log, raw.wall_time)
+    raw: SimulationResult = _simulate(ssp_path, options, observers=observers)
+    configuration = {"ssp": str(ssp_path), "parameter_set": options.parameter_set,
+                     "parameters": dict(options.parameters), "stop_time": float(raw.data["time"][-1]),
+                     "step_size": raw.step_size, "algorithm": raw.algorithm,
+                     "outputs": list(options.outputs) if options.outputs is not None else None,
+                     "output_interval": options.output_interval}
+    return Result(np.ascontiguousarray(raw.data), dict(raw.calculated_parameters), dict(raw.parameters),
+                  configuration, raw.events, raw.log, raw.wall_time)

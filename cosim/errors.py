@@ -4,7 +4,7 @@ from __future__ import annotations
 import signal
 from typing import Dict, Optional
 
-__all__ = ["CosimError", "CosimWarning", "FmuError", "Interrupted"]
+__all__ = ["CosimError", "CosimTypeError", "CosimWarning", "FmuError", "Interrupted"]
 
 
 class CosimError(Exception):
@@ -13,6 +13,10 @@ class CosimError(Exception):
     The message names the file, element or variable and what is wrong; the
     command line prints it without a traceback.
     """
+
+
+class CosimTypeError(CosimError, TypeError):
+    """An argument of the API of a type it does not take (``parameters`` as a list, ``outputs`` as one str)."""
 
 
 class FmuError(CosimError, RuntimeError):

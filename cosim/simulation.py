@@ -11,7 +11,6 @@ events without knowing what they mean.
 from __future__ import annotations
 
 import atexit
-import json
 import math
 import os
 import threading
@@ -26,10 +25,11 @@ import numpy as np
 from . import checkpoint as checkpoints
 from . import interruption, outputs, ssp
 from .algorithm import ALGORITHMS, step_ratios
-from .errors import CosimError
+from .errors import CosimError, CosimTypeError
 from .execution import Execution
 from .interruption import InterruptionCheck
 from .limits import MAX_STEPS
+from .options import RunOptions, run_options
 from .observers import Checkpointer, Event, EventDetector, Observer
 from .recorder import Recorder, partial_path
 from .instance import LogRecord
@@ -57,13 +57,6 @@ def _ticks(duration: float, step: float, what: str) -> int:
     if abs(ticks * step - duration) > 1e-9 * max(step, abs(duration)):
         raise CosimError(f"{what} {duration!r} s is not a whole number of communication steps of {step!r} s")
     return ticks
-
-
-def _seconds(value, what: str) -> float:
-    """``value`` as a finite, positive number of seconds, or a one-line refusal."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not value > 0:
-        raise CosimError(f"{what} must be a positive, finite number of seconds, got {value!r}")
-    return float(value)
 
 
 def time_grid(structure: ssp.SystemStructure, stop_time: Optional[float], step_size: Optional[float],
@@ -96,42 +89,21 @@ def _named(error: CosimError, structure: ssp.SystemStructure) -> CosimError:
     return error
 
 
-def simulate(ssp_path, parameter_set: Optional[str] = None, overrides: Sequence[str] = (),
-             stop_time: Optional[float] = None, step_size: Optional[float] = None,
-             algorithm: str = "gauss-seidel", component_steps: Optional[Dict[str, float]] = None,
-             output=None, checkpoint=None, checkpoint_every: Optional[float] = None, resume=None,
-             observers: Sequence[Observer] = (), output_variables: Optional[Sequence[str]] = None,
-             output_interval: Optional[float] = None, max_steps: int = MAX_STEPS) -> SimulationResult:
+def simulate(ssp_path, options: Optional[RunOptions] = None, *, observers: Sequence[Observer] = (),
+             **changes) -> SimulationResult:
     """Co-simulate the system of an SSP archive.
 
     Parameters
     ----------
     ssp_path : path of the ``.ssp``
-    parameter_set : name of an ``.ssv`` in the archive's resources, replacing the
-        SSD's system-level parameter binding (the default experiment)
-    overrides : ``"component.variable=value"`` strings, applied last
-    stop_time, step_size : default to the SSD's DefaultExperiment and its
-        fixed-step annotation; finite
-    algorithm : ``"gauss-seidel"`` (components in dependency order) or ``"jacobi"``
-    component_steps : a component's own step in seconds, a whole multiple of ``step_size``
-    output : path of a CSV to stream the results to: rows go to ``output.partial``
-        as they are produced (a killed run leaves every completed step there)
-        and the file is renamed to ``output`` when the run ends.  Its folder is
-        held for the run (:func:`cosim.outputs.hold`): another process writing
-        into it is refused.
-    checkpoint : path of a checkpoint file, rewritten atomically every
-        ``checkpoint_every`` simulated seconds (default: a tenth of the run)
-        and at the end
-    resume : path of a checkpoint to resume from; the configuration must be
-        the same as the checkpoint's, the FMU states must hold the run's
-        parameters and the rows its ticks, and the results are bit for bit
-        those of an uninterrupted run
+    options : RunOptions, optional
+        What to run (the parameters, the times, the outputs, checkpoints...);
+        default: the SSD's default experiment.
     observers : more :class:`cosim.observers.Observer` of the stepping loop (a progress bar, probes),
         called after the recorder, the event detector and the checkpointer
-    output_variables : the ``component.variable`` outputs to record (default: all)
-    output_interval : record every so many seconds, a whole number of steps (default: every step);
-        the last communication point is always recorded
-    max_steps : refuse a run of more communication steps than this
+    **changes
+        Fields of :class:`~cosim.options.RunOptions`, replacing those of ``options``:
+        ``simulate(path, stop_time=10.0, parameters={"sensor.seed": 3})``.
 
     Returns
     -------
@@ -143,7 +115,8 @@ def simulate(ssp_path, parameter_set: Optional[str] = None, overrides: Sequence[
     ------
     CosimError
         For every mistake in the input and every FMU failure, with a one-line message
-        naming the ``.ssp``; a :class:`cosim.errors.FmuError` for an FMU failure.
+        naming the ``.ssp``; a :class:`cosim.errors.FmuError` for an FMU failure, a
+        :class:`cosim.errors.CosimTypeError` for an option of a wrong type.
     Interrupted
         SIGINT (or SIGTERM where the caller turned it into an exception) arrived:
         taken between two steps (within interruption.CHECK_EVERY of them), never inside an FMU call.
@@ -152,9 +125,7 @@ def simulate(ssp_path, parameter_set: Optional[str] = None, overrides: Sequence[
     --------
     Session : many runs of one SSP in one process, on the same FMU instances
     """
-    return _checked_run(None, ssp_path, parameter_set, overrides, stop_time, step_size, algorithm, component_steps,
-                        output, checkpoint, checkpoint_every, resume, observers, output_variables, output_interval,
-                        max_steps)
+    return _checked_run(None, ssp_path, run_options(options, **changes), observers)
 
 
 class Session:
@@ -187,14 +158,16 @@ class Session:
     def __exit__(self, *exc):
         self.close()
 
-    def _prepared(self, parameter_set, overrides, stop):
+    def _prepared(self, options: RunOptions, stop: float):
         """The system with these parameters: reset when the session has one, built otherwise."""
         structure = self._structure
         if self._system is None:
-            self._system = build_system(structure, parameter_set, overrides, structure.start_time, stop)
+            self._system = build_system(structure, options.parameter_set, options.settings(), structure.start_time,
+                                        stop)
         else:
             try:
-                reset_system(self._system, structure, parameter_set, overrides, structure.start_time, stop)
+                reset_system(self._system, structure, options.parameter_set, options.settings(),
+                             structure.start_time, stop)
             except BaseException:
                 self._discard()
                 raise
@@ -205,92 +178,73 @@ class Session:
         if system is not None:
             system.terminate()
 
-    def simulate(self, parameter_set: Optional[str] = None, overrides: Sequence[str] = (),
-                 stop_time: Optional[float] = None, step_size: Optional[float] = None,
-                 algorithm: str = "gauss-seidel", component_steps: Optional[Dict[str, float]] = None,
-                 output=None, checkpoint=None, checkpoint_every: Optional[float] = None, resume=None,
-                 observers: Sequence[Observer] = (), output_variables: Optional[Sequence[str]] = None,
-                 output_interval: Optional[float] = None, max_steps: int = MAX_STEPS) -> SimulationResult:
+    def simulate(self, options: Optional[RunOptions] = None, *, observers: Sequence[Observer] = (),
+                 **changes) -> SimulationResult:
         """One run, as :func:`simulate` with this session's SSP."""
-        return _checked_run(self, self.ssp_path, parameter_set, overrides, stop_time, step_size, algorithm,
-                            component_steps, output, checkpoint, checkpoint_every, resume, observers,
-                            output_variables, output_interval, max_steps)
+        return _checked_run(self, self.ssp_path, run_options(options, **changes), observers)
 
 
-def _checked_run(session, ssp_path, parameter_set, overrides, stop_time, step_size, algorithm, component_steps,
-                 output, checkpoint, checkpoint_every, resume, observers, output_variables, output_interval,
-                 max_steps) -> SimulationResult:
-    """The arguments checked, signals deferred and the output folder held around one run."""
-    if algorithm not in ALGORITHMS:
-        raise CosimError(f"unknown algorithm '{algorithm}' (choose {', '.join(ALGORITHMS)})")
-    component_steps = {name: _seconds(value, f"step of component '{name}'")
-                       for name, value in (component_steps or {}).items()}
-    if checkpoint_every is not None:
-        _seconds(checkpoint_every, "checkpoint interval")
-    if output_interval is not None:
-        _seconds(output_interval, "output interval")
-    for path, what in ((output, "output"), (output and partial_path(output), "output"), (checkpoint, "checkpoint")):
+def _checked_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
+    """The paths checked, signals deferred and the output folder held around one run."""
+    if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence) \
+            or not all(isinstance(observer, Observer) for observer in observers):
+        raise CosimTypeError(f"observers must be a sequence of cosim.observers.Observer, got a "
+                             f"{type(observers).__name__}")
+    output = options.output
+    for path, what in ((output, "output"), (output and partial_path(output), "output"),
+                       (options.checkpoint, "checkpoint")):
         if path is not None:
             outputs.check_file(path, what)
-    saved = checkpoints.load(resume) if resume is not None else None
-    with interruption.deferred(), (outputs.hold(Path(output).parent, "output") if output is not None
-                                   else nullcontext()):
-        arguments = (ssp_path, parameter_set, list(overrides), stop_time, step_size, algorithm, component_steps,
-                     output, checkpoint, checkpoint_every, resume, saved, list(observers),
-                     None if output_variables is None else list(output_variables), output_interval, max_steps)
+    saved = checkpoints.load(options.resume) if options.resume is not None else None
+    with interruption.deferred(), (outputs.hold(output.parent, "output") if output is not None else nullcontext()):
         if session is not None:
-            return _run(session._structure, *arguments, session=session)
+            return _run(session._structure, ssp_path, options, saved, list(observers), session)
         structure = ssp.load(ssp_path)
         try:
-            return _run(structure, *arguments)
+            return _run(structure, ssp_path, options, saved, list(observers))
         finally:
             structure.close()
 
 
-
-
-def _run(structure, ssp_path, parameter_set, overrides, stop_time, step_size, algorithm, component_steps, output,
-         checkpoint, checkpoint_every, resume, saved, observers, output_variables, output_interval,
-         max_steps, session: Optional[Session] = None) -> SimulationResult:
-    step, stop, start_tick, stop_tick = time_grid(structure, stop_time, step_size, max_steps)
-    every = _ticks(checkpoint_every, step, "checkpoint interval") if checkpoint_every else None
+def _run(structure, ssp_path, options: RunOptions, saved, observers, session: Optional[Session] = None
+         ) -> SimulationResult:
+    step, stop, start_tick, stop_tick = time_grid(structure, options.stop_time, options.step_size, options.max_steps)
+    every = _ticks(options.checkpoint_every, step, "checkpoint interval") if options.checkpoint_every else None
     if every is not None and every < 1:
-        raise CosimError(f"checkpoint interval must be at least one step, got {checkpoint_every!r} s")
+        raise CosimError(f"checkpoint interval must be at least one step, got {options.checkpoint_every!r} s")
     every = every or max((stop_tick - start_tick) // 10, 1)
-    interval = _ticks(output_interval, step, "output interval") if output_interval else 1
+    interval = _ticks(options.output_interval, step, "output interval") if options.output_interval else 1
     if interval < 1:
-        raise CosimError(f"output interval must be at least one step, got {output_interval!r} s")
-    configuration = json.loads(json.dumps({
-        "ssp_sha256": session._digest if session else checkpoints.file_digest(ssp_path),
-        "parameter_set": parameter_set,
-        "overrides": overrides, "stop_time": stop, "step_size": step, "algorithm": algorithm,
-        "component_steps": component_steps, "output_variables": output_variables,
-        "output_interval": output_interval}))
+        raise CosimError(f"output interval must be at least one step, got {options.output_interval!r} s")
+    configuration = options.configuration(session._digest if session else checkpoints.file_digest(ssp_path),
+                                          stop, step)
     if saved is not None:
-        checkpoints.check_configuration(resume, saved.configuration, configuration)
+        checkpoints.check_configuration(options.resume, saved.configuration, configuration)
     started = wallclock.perf_counter()
     try:
-        system = (build_system(structure, parameter_set, overrides, structure.start_time, stop) if session is None
-                  else session._prepared(parameter_set, overrides, stop))
+        system = (build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop)
+                  if session is None else session._prepared(options, stop))
     except CosimError as error:
         raise _named(error, structure) from None
+    output_variables = None if options.outputs is None else list(options.outputs)
     try:
-        ratios = step_ratios(system, step, component_steps)
+        ratios = step_ratios(system, step, dict(options.component_steps))
         if output_variables is not None:
             _check_outputs(system, output_variables)
-        algorithm_object = ALGORITHMS[algorithm](system, step, ratios)
+        algorithm_object = ALGORITHMS[options.algorithm](system, step, ratios)
         recorder = Recorder(system, stop_tick - start_tick, step, output_variables, interval, start_tick)
-        first_tick = start_tick if saved is None else _resume(system, recorder, saved, resume, start_tick,
+        first_tick = start_tick if saved is None else _resume(system, recorder, saved, options.resume, start_tick,
                                                               stop_tick)
         interruption.check()  # setup is over: a signal that came during it stops the run here
-        if output is not None:
-            recorder.stream_to(output)
+        if options.output is not None:
+            recorder.stream_to(options.output)
         # the Boolean outputs the SSD exposes as connectors are the ones it means as events
         events = EventDetector(recorder, [f"{name}.{connector}" for name, component in structure.components.items()
                                           for connector in component.connectors])
         loop = [recorder, events]
-        if checkpoint is not None:
-            loop.append(Checkpointer(checkpoint, configuration, every, start_tick, stop_tick, recorder, state_of))
+        if options.checkpoint is not None:
+            loop.append(Checkpointer(options.checkpoint, configuration, every, start_tick, stop_tick, recorder,
+                                     state_of))
         execution = Execution(system, algorithm_object, loop + observers + [InterruptionCheck()])
         execution.run(first_tick, stop_tick)
         if session is not None:  # the instances stay for the session's next run
@@ -308,7 +262,7 @@ def _run(structure, ssp_path, parameter_set, overrides, stop_time, step_size, al
     data = recorder.result()
     log = system.log + [LogRecord(event.variable.partition(".")[0], "EVENT", "events", str(event))
                         for event in events.events]
-    return SimulationResult(data, system.parameters, step, algorithm,
+    return SimulationResult(data, system.parameters, step, options.algorithm,
                             wallclock.perf_counter() - started, log, events.events, recorder.written,
                             dict(system.calculated), execution.step_time)
 

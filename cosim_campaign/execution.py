@@ -79,9 +79,7 @@ def execute_run(ssp_bytes: bytes, spec: RunSpec) -> RunOutcome:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CosimWarning)  # the campaign showed them once, before its runs
             # the worker's FMU instances, reset between runs: the same results as new ones, without their setup
-            result = shared_session(path).simulate(parameter_set=spec.parameter_set, overrides=spec.overrides,
-                                                   stop_time=spec.stop_time, step_size=spec.step_size,
-                                                   algorithm=spec.algorithm)
+            result = shared_session(path).simulate(spec.options)
         sample_period = float(result.parameters.get(SAMPLE_PERIOD, 0.5))
         metrics = compute_metrics(result.data, sample_period, spec.metrics)
         return RunOutcome(spec.key, "ok", "", metrics, wallclock.perf_counter() - started,

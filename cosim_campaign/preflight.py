@@ -3,31 +3,33 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from cosim import interruption, ssp
 from cosim.algorithm import ALGORITHMS, step_ratios
 from cosim.errors import CosimError, CosimWarning
+from cosim.options import RunOptions, value_text
 from cosim.simulation import time_grid
 from cosim.system import build_system
 
 from .metrics import SAMPLE_PERIOD
 from .seeds import RunSpec
-from .spec import Campaign, value_text
+from .spec import Campaign
 
 __all__ = ["configurations", "preflight"]
 
 
-def configurations(campaign: Campaign, specs: Sequence[RunSpec]) -> List[Tuple[str, Tuple[str, ...]]]:
-    """(label, overrides) of the runs :func:`preflight` tries: few, and between them every value.
+def configurations(campaign: Campaign, specs: Sequence[RunSpec]) -> List[Tuple[str, RunOptions]]:
+    """(label, options) of the runs :func:`preflight` tries: few, and between them every value.
 
     Every grid point with the first replicate's draws and seeds; then each
     drawn parameter at the lowest and the highest value drawn over all the
     replicates (every value of a choice), at the first grid point.
     """
     chosen = [(", ".join(f"{n}={value_text(v)}" for n, v in spec.values if n not in campaign.seed_parameters)
-               or "the run", spec.overrides) for spec in specs if spec.replicate == 0]
+               or "the run", spec.options) for spec in specs if spec.replicate == 0]
     first = [spec for spec in specs if spec.point == 0]
     for distribution in campaign.distributions:
         name = distribution.parameter
@@ -35,9 +37,9 @@ def configurations(campaign: Campaign, specs: Sequence[RunSpec]) -> List[Tuple[s
         if distribution.kind != "choice":
             drawn = sorted({drawn[0], drawn[-1]})
         for value in drawn:
-            text = f"{name}={value_text(value)}"
-            overrides = tuple(text if item.partition("=")[0] == name else item for item in first[0].overrides)
-            chosen.append((f"the draw {text}", overrides))
+            options = first[0].options
+            chosen.append((f"the draw {name}={value_text(value)}",
+                           replace(options, parameters={**dict(options.parameters), name: value})))
     return chosen
 
 
@@ -58,14 +60,14 @@ def preflight(campaign: Campaign, ssp_path, specs: Optional[Sequence[RunSpec]] =
     structure = ssp.load(ssp_path)
     try:
         step, stop, start_tick, _ = time_grid(structure, campaign.stop_time, campaign.step_size)
-        checked: Dict[Tuple[str, ...], str] = {}
+        checked: Dict[RunOptions, str] = {}
         with interruption.deferred(), warnings.catch_warnings():
-            for label, overrides in configurations(campaign, specs):
-                if overrides in checked:
+            for label, options in configurations(campaign, specs):
+                if options in checked:
                     continue
-                checked[overrides] = label
+                checked[options] = label
                 try:
-                    _try(structure, campaign, overrides, step, stop, start_tick)
+                    _try(structure, campaign, options, step, stop, start_tick)
                 except CosimError as error:
                     raise CosimError(f"{where}: {label}: {error}") from None
                 warnings.simplefilter("ignore", CosimWarning)  # the system's warnings once, not per configuration
@@ -78,8 +80,8 @@ def preflight(campaign: Campaign, ssp_path, specs: Optional[Sequence[RunSpec]] =
     return campaign
 
 
-def _try(structure, campaign: Campaign, overrides, step: float, stop: float, start_tick: int) -> None:
-    system = build_system(structure, campaign.parameter_set, overrides, structure.start_time, stop)
+def _try(structure, campaign: Campaign, options: RunOptions, step: float, stop: float, start_tick: int) -> None:
+    system = build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop)
     try:
         component, _, variable = SAMPLE_PERIOD.partition(".")
         if component in system.slaves and variable in system.slaves[component].variables:
@@ -88,6 +90,6 @@ def _try(structure, campaign: Campaign, overrides, step: float, stop: float, sta
             if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
                 raise CosimError(f"{SAMPLE_PERIOD} = {period!r} s is not a whole multiple of the step {step!r} s "
                                  f"({Path(campaign.source).name} step_size, or the SSD's)")
-        ALGORITHMS[campaign.algorithm](system, step, step_ratios(system, step, {})).step(start_tick)
+        ALGORITHMS[options.algorithm](system, step, step_ratios(system, step, {})).step(start_tick)
     finally:
         system.terminate()

@@ -5,11 +5,13 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Tuple
 
 import numpy as np
 
-from .spec import Campaign, SEED_LIMIT, value_text
+from cosim.options import RunOptions
+
+from .spec import Campaign, SEED_LIMIT
 
 __all__ = ['RunSpec', 'replicate_values', 'run_specs']
 
@@ -22,11 +24,7 @@ class RunSpec:
     point: int  # grid point
     replicate: int
     values: Tuple[Tuple[str, object], ...]  # the campaign's varied parameters and seeds, in column order
-    overrides: Tuple[str, ...]  # "component.variable=value", fixed parameters first
-    parameter_set: Optional[str]
-    stop_time: Optional[float]
-    step_size: Optional[float]
-    algorithm: str
+    options: RunOptions  # its parameters: the fixed ones first, then the values
     metrics: Tuple[str, ...]
     key: str  # identifies the run's result in the journal
 
@@ -55,17 +53,17 @@ def replicate_values(campaign: Campaign, replicate: int) -> Dict[str, object]:
 def run_specs(campaign: Campaign, ssp_digest: str) -> List[RunSpec]:
     """Every run of the campaign, grid point by grid point, ``campaign.runs`` replicates each."""
     replicates = [replicate_values(campaign, r) for r in range(campaign.runs)]
-    fixed = tuple(f"{n}={value_text(v)}" for n, v in campaign.parameters.items())
     specs = []
     for point, grid_values in enumerate(campaign.points):
         for replicate, drawn in enumerate(replicates):
             values = {**grid_values, **drawn}
             ordered = tuple((name, values[name]) for name in campaign.varied)
-            overrides = fixed + tuple(f"{n}={value_text(v)}" for n, v in ordered)
+            options = RunOptions(parameter_set=campaign.parameter_set,
+                                 parameters={**campaign.parameters, **dict(ordered)}, stop_time=campaign.stop_time, step_size=campaign.step_size,
+                                 algorithm=campaign.algorithm)
             # the replicate too: without seeds or draws, replicates have the same inputs and are still runs of their own
             identity = json.dumps([ssp_digest, campaign.parameter_set, campaign.stop_time, campaign.step_size,
-                                   campaign.algorithm, overrides, campaign.metrics, replicate])
-            specs.append(RunSpec(len(specs), point, replicate, ordered, overrides, campaign.parameter_set,
-                                 campaign.stop_time, campaign.step_size, campaign.algorithm, campaign.metrics,
+                                   campaign.algorithm, options.settings(), campaign.metrics, replicate])
+            specs.append(RunSpec(len(specs), point, replicate, ordered, options, campaign.metrics,
                                  hashlib.sha256(identity.encode()).hexdigest()[:24]))
     return specs

@@ -26,7 +26,7 @@ from cosim_metrics.pointing import too_short
 from .metrics import RUN_METRICS, WINDOW_METRICS, metric_unit
 
 __all__ = ['DISTRIBUTIONS', 'SEED_LIMIT', 'Distribution', 'Requirement', 'Campaign', 'load_campaign', 'check_size',
-           'value_text', 'check_parameters']
+           'check_parameters']
 
 
 SEED_LIMIT = ssp.INTEGER_RANGE[1] + 1  # FMI Integer is 32-bit signed: seeds lie in [0, 2**31)
@@ -268,13 +268,6 @@ def check_size(campaign: Campaign, max_runs: int = MAX_RUNS) -> int:
         _fail(campaign.source.name, f"{runs} runs ({campaign.runs} per grid point), more than the limit of "
                                     f"{max_runs} (raise it with --max-runs, or max_runs)")
     return runs
-
-
-def value_text(value) -> str:
-    """A parameter value as the master's ``--set`` reads it (repr of a float round-trips exactly)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value)
 
 
 def check_parameters(campaign: Campaign, ssp_path) -> Campaign:

@@ -68,7 +68,20 @@ def _resumed_configuration(arguments) -> None:
         arguments.component_step = [f"{name}={step!r}" for name, step in saved["component_steps"].items()]
 
 
-def _progress_bar(ssp_path, arguments):
+def _run_options(arguments, output: Path):
+    """The run's options from the command line (checked, each named by its option)."""
+    from cosim.options import RunOptions, parse_parameters
+
+    return RunOptions(parameter_set=arguments.params, parameters=parse_parameters(arguments.set),
+                      stop_time=arguments.stop_time, step_size=arguments.step,
+                      algorithm=arguments.algorithm or "gauss-seidel",
+                      component_steps=_component_steps(arguments.component_step),
+                      outputs=arguments.output_variables, output_interval=arguments.output_interval, output=output,
+                      checkpoint=arguments.checkpoint, checkpoint_every=arguments.checkpoint_every,
+                      resume=arguments.resume, max_steps=arguments.max_steps)
+
+
+def _progress_bar(ssp_path, options):
     """The run's progress bar on stderr, or None when stderr is not a terminal."""
     from cosim import ssp
     from cosim.observers import ProgressBar
@@ -78,7 +91,7 @@ def _progress_bar(ssp_path, arguments):
         return None
     structure = ssp.load(ssp_path)
     try:
-        _, _, start_tick, stop_tick = time_grid(structure, arguments.stop_time, arguments.step, arguments.max_steps)
+        _, _, start_tick, stop_tick = time_grid(structure, options.stop_time, options.step_size, options.max_steps)
     finally:
         structure.close()
     return ProgressBar(start_tick, stop_tick)
@@ -94,6 +107,7 @@ def run(arguments) -> None:
         outputs.check_file(path, "--out")
     if arguments.checkpoint:
         outputs.check_file(arguments.checkpoint, "--checkpoint")
+    options = _run_options(arguments, out / f"{name}.csv")
     if arguments.ssp is not None:
         ssp_path = Path(arguments.ssp)
     else:
@@ -101,29 +115,21 @@ def run(arguments) -> None:
 
         ssp_path = build.build_all()[1]
     with outputs.hold(out, "--out"):
-        _run(arguments, name, out, ssp_path)
+        _run(arguments, options, name, out, ssp_path)
 
 
-def _run(arguments, name: str, out: Path, ssp_path: Path) -> None:
+def _run(arguments, options, name: str, out: Path, ssp_path: Path) -> None:
     from cosim import simulation
 
-    bar = _progress_bar(ssp_path, arguments)
-    result = simulation.simulate(ssp_path, parameter_set=arguments.params, overrides=arguments.set,
-                                 stop_time=arguments.stop_time, step_size=arguments.step,
-                                 algorithm=arguments.algorithm or "gauss-seidel",
-                                 component_steps=_component_steps(arguments.component_step),
-                                 output=out / f"{name}.csv", checkpoint=arguments.checkpoint,
-                                 checkpoint_every=arguments.checkpoint_every, resume=arguments.resume,
-                                 observers=[bar] if bar is not None else [],
-                                 output_variables=arguments.output_variables,
-                                 output_interval=arguments.output_interval, max_steps=arguments.max_steps)
+    bar = _progress_bar(ssp_path, options)
+    result = simulation.simulate(ssp_path, options, observers=[bar] if bar is not None else [])
     simulated = result.data["time"][-1]
     print(f"{name}: {simulated:g} s simulated in {result.wall_time:.2f} s wall "
           f"(step {result.step_size:g} s, {result.algorithm}); results in {result.output}")
     for record in result.log:
         if record.status in ("WARNING", "ERROR", "FATAL", "EVENT"):
             print(f"  [{record.status}] {record.component}: {record.message}")
-    if arguments.output_variables or arguments.output_interval:
+    if options.outputs is not None or options.output_interval is not None:
         print(f"\n{name}: the comparison with the paper and the figure need every output at every step; left out")
         return
     from cosim_experiments import paper  # scipy: after the run

@@ -29,6 +29,7 @@ from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign
 from cosim import ssp
 from cosim.errors import CosimError
+from cosim.options import parse_parameters
 from cosim.simulation import simulate
 from cosim_campaign.backends import LocalBackend
 from cosim_metrics import pointing
@@ -155,7 +156,7 @@ def run_metrics(data: np.ndarray, sample_period: float, stop_time: float) -> Dic
 def run_case(system_path: str, key: str, case: KiteCase, seed: int, keep: bool) -> Tuple[str, int, dict, object]:
     """One run of ``case`` with the sensor seeded by ``seed``: ``(key, seed, metrics, kept columns or None)``."""
     result = simulate(system_path, parameter_set=case.parameter_set,
-                      overrides=list(case.overrides) + [f"sensor.seed={seed}"], stop_time=case.stop_time)
+                      parameters={**parse_parameters(case.overrides), "sensor.seed": seed}, stop_time=case.stop_time)
     data = result.data
     if case.system == "lab":  # the laboratory vehicle has no line of action of its own: the tether's angle
         data = _with_lab_columns(data)

@@ -15,6 +15,7 @@ from plant_fmu.stepper import INCH
 from cosim_metrics import pointing
 from cosim import ssp
 from cosim.errors import CosimError
+from cosim.options import parse_parameters
 from cosim_campaign.execution import one_line, ssp_file
 from .monolithic import simulate_monolithic
 from cosim.simulation import shared_session
@@ -56,11 +57,11 @@ def motion_metrics(data: np.ndarray, start: float = 200.0) -> Dict[str, float]:
 
 def run_case(ssp_path: str, key: str, case: Case, seed: int, stop_time: float, keep_data: bool) -> CaseOutcome:
     """Run one case with the sensor seeded by ``seed``; a failing run is reported, not raised."""
-    overrides = list(case.overrides) + [f"sensor.seed={seed}"]
+    parameters = {**parse_parameters(case.overrides), "sensor.seed": seed}
     started = wallclock.perf_counter()
     try:
         # the worker's FMU instances, reset between runs: the same results as new ones, without their setup
-        result = shared_session(ssp_path).simulate(parameter_set=case.parameter_set, overrides=overrides,
+        result = shared_session(ssp_path).simulate(parameter_set=case.parameter_set, parameters=parameters,
                                                    stop_time=stop_time)
     except CosimError as error:
         return CaseOutcome(key, seed, error=one_line(error, ssp_path), wall_time=wallclock.perf_counter() - started)
@@ -85,19 +86,18 @@ def run_verification(ssp_path: str, algorithm: str, step: Optional[float], noise
     The monolithic reference takes the fine-pointing parameter set read from
     the same SSP, so both sides run the same parameters.
     """
-    overrides = {"sensor.noise_rms": noise_rms}
+    changed = {"sensor.noise_rms": noise_rms}
     if algorithm == "monolithic":
         structure = ssp.load(ssp_path)
         try:
             parameters = {name: value.value for name, value in structure.parameter_set("fine_pointing").items()}
         finally:
             structure.close()
-        parameters.update(overrides)
+        parameters.update(changed)
         data = simulate_monolithic(parameters, stop_time, step)
     else:
         data = shared_session(ssp_path).simulate(parameter_set="fine_pointing", stop_time=stop_time, step_size=step,
-                                                 algorithm=algorithm,
-                                                 overrides=[f"{k}={v!r}" for k, v in overrides.items()]).data
+                                                 algorithm=algorithm, parameters=changed).data
     return algorithm, step, noise_rms, data[list(VERIFICATION_COLUMNS)]
 
 

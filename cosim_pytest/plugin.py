@@ -16,14 +16,16 @@ def cosim_system(tmp_path_factory) -> cosim.Built:
 
 @pytest.fixture
 def cosim_run(cosim_system):
-    """``cosim_run(**arguments) -> cosim.Result``: :func:`cosim.simulate` on the session's system.
+    """``cosim_run(options=None, **changes) -> cosim.Result``: :func:`cosim.simulate` on the session's system.
+
+    ``ssp=`` runs another system; the other arguments are those of :func:`cosim.simulate`.
 
     Examples
     --------
     >>> def test_fine_pointing(cosim_run):  # doctest: +SKIP
     ...     result = cosim_run(parameters={"vehicle.cm_offset": 3e-3}, stop_time=300.0)
     """
-    def run(**arguments) -> cosim.Result:
-        return cosim.simulate(arguments.pop("ssp", cosim_system.ssp), **arguments)
+    def run(options=None, *, ssp=None, **changes) -> cosim.Result:
+        return cosim.simulate(ssp if ssp is not None else cosim_system.ssp, options, **changes)
 
     return run

@@ -57,7 +57,7 @@ def accuracy_of_the_default_step(ssp_path, stop_time: float = 500.0, step_size: 
     realizations at two steps differ), the difference is the coupling and
     sampling error of the step alone.
     """
-    result = simulate(ssp_path, stop_time=stop_time, step_size=step_size, overrides=["sensor.noise_rms=0"])
+    result = simulate(ssp_path, stop_time=stop_time, step_size=step_size, parameters={"sensor.noise_rms": 0})
     reference = simulate_monolithic(result.parameters, stop_time, fine_step)
     stride = round(step_size / fine_step)
     difference = result.data["vehicle.attitude"] - reference["vehicle.attitude"][::stride]

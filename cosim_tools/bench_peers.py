@@ -194,9 +194,9 @@ def ecos_trajectory_check(ssp_path, stop_time: float = 100.0, step_size: float =
         ecos = child.trajectory(stop_time, outputs)
     misread = {name: {"ssv": plain.parameters[name], "ecos": value}
                for name, value in applied.items() if value != plain.parameters[name]}
-    overrides = [f"{name}={value!r}" for name, value in applied.items() if name in misread]
+    ecos_values = {name: value for name, value in applied.items() if name in misread}
     same_parameters = (simulate(ssp_path, stop_time=stop_time, step_size=step_size, algorithm="jacobi",
-                                overrides=overrides).data if overrides else plain.data)
+                                parameters=ecos_values).data if ecos_values else plain.data)
 
     def differing(ours):
         return {name: int(np.count_nonzero(np.array(ecos[name]) != ours[name])) for name in outputs}

@@ -19,13 +19,15 @@ import math
 import os
 import time as wallclock
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence
+from types import MappingProxyType
+from typing import List, Mapping, Optional
 
 from cosim import ssp
 from cosim.algorithm import GaussSeidel, step_ratios
 from cosim.errors import CosimError
 from cosim.execution import Execution
 from cosim.observers import Observer
+from cosim.options import RunOptions, Value
 from cosim.system import build_system
 
 
@@ -102,7 +104,7 @@ class SoakProbe(Observer):
 
 
 def soak(ssp_path, hours: float = 24.0, segments: int = 24, parameter_set: Optional[str] = None,
-         overrides: Sequence[str] = (), settle_time: float = 20.0) -> SoakReport:
+         parameters: Mapping[str, Value] = MappingProxyType({}), settle_time: float = 20.0) -> SoakReport:
     """Run the closed loop of ``ssp_path`` for ``hours`` and measure each of ``segments`` equal parts.
 
     Parameters
@@ -110,7 +112,7 @@ def soak(ssp_path, hours: float = 24.0, segments: int = 24, parameter_set: Optio
     ssp_path : the ``.ssp`` of the tethered-pointing system
     hours : simulated duration
     segments : number of measurement segments (a day in 24 gives one per hour)
-    parameter_set, overrides : as for :func:`cosim.simulation.simulate`
+    parameter_set, parameters : as for :class:`cosim.options.RunOptions`
     settle_time : seconds left out of the attitude statistics at the start
         (the initial 80 arcsec transient)
 
@@ -119,6 +121,7 @@ def soak(ssp_path, hours: float = 24.0, segments: int = 24, parameter_set: Optio
     CosimError
         For a mistake in the input or an FMU failure (a refused step included).
     """
+    options = RunOptions(parameter_set=parameter_set, parameters=parameters)
     structure = ssp.load(ssp_path)
     try:
         step = structure.step_size
@@ -127,7 +130,7 @@ def soak(ssp_path, hours: float = 24.0, segments: int = 24, parameter_set: Optio
         if segments < 1 or total_ticks % segments:
             raise CosimError(f"soak: {hours!r} h is not {segments} whole segments of communication steps")
         started = wallclock.perf_counter()
-        system = build_system(structure, parameter_set, overrides, structure.start_time, stop)
+        system = build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop)
         try:
             sample_period = system.slaves["controller"].get_value("sample_period")
             report = SoakReport(hours, step, sample_period, 0.0, 0.0)

@@ -163,10 +163,10 @@ def test_every_backend_gives_the_same_table_row_for_row(tiny, ssp_path, tmp_path
     assert all(math.isnan(row["qbar_rms_20_60"]) for row in failed)
     # a row is what simulate() gives with the row's parameters: the seeds and draws reach the FMUs
     first = ok[0]
-    direct = simulate(ssp_path, overrides=["controller.sample_period=0.1",
-                                           f"controller.time_constant={first['controller.time_constant']!r}",
-                                           f"sensor.noise_rms={first['sensor.noise_rms']!r}",
-                                           f"sensor.seed={first['sensor.seed']}"], stop_time=60.0)
+    direct = simulate(ssp_path, parameters={"controller.sample_period": 0.1,
+                                            "controller.time_constant": first["controller.time_constant"],
+                                            "sensor.noise_rms": first["sensor.noise_rms"],
+                                            "sensor.seed": first["sensor.seed"]}, stop_time=60.0)
     metrics = campaign.compute_metrics(direct.data, 0.1, ["qbar_rms_20_60", "qbar_mean_20_60"])
     assert metrics == {"qbar_rms_20_60": first["qbar_rms_20_60"], "qbar_mean_20_60": first["qbar_mean_20_60"]}
     assert ok[0]["qbar_rms_20_60"] != ok[1]["qbar_rms_20_60"]

@@ -36,7 +36,7 @@ def test_the_compiled_loop_is_built_where_the_fmus_are_built():
     dict(stop_time=60.0, algorithm="jacobi"),
     dict(stop_time=60.0, component_steps={"controller": 0.5}),
     dict(stop_time=60.0, algorithm="jacobi", component_steps={"controller": 0.5, "sensor": 0.1}),
-    dict(stop_time=30.0, overrides=["vehicle.initial_rate=0.05", "vehicle.disturbance_torque_psd=1e-9"]),
+    dict(stop_time=30.0, parameters={"vehicle.initial_rate": 0.05, "vehicle.disturbance_torque_psd": 1e-9}),
 ], ids=["gauss-seidel", "jacobi", "multirate", "jacobi multirate", "events and disturbance"])
 def test_compiled_and_python_loops_give_the_same_bits(ssp_path, monkeypatch, options):
     fast, slow = _both(monkeypatch, ssp_path=ssp_path, **options)
@@ -51,7 +51,7 @@ def test_the_streamed_csv_and_checkpoints_are_the_same_bytes(ssp_path, tmp_path,
         monkeypatch.setenv("COSIM_LOOP", loop)
         out = tmp_path / loop
         simulate(ssp_path, stop_time=20.0, output=out / "run.csv", checkpoint=out / "run.ckpt", checkpoint_every=7.0,
-                 overrides=["vehicle.disturbance_torque_psd=1e-9"])
+                 parameters={"vehicle.disturbance_torque_psd": 1e-9})
         runs[loop] = ((out / "run.csv").read_bytes(), (out / "run.ckpt").read_bytes())
     assert runs["compiled"] == runs["python"]
     assert runs["compiled"][0].count(b"\n") == 402
@@ -59,7 +59,7 @@ def test_the_streamed_csv_and_checkpoints_are_the_same_bytes(ssp_path, tmp_path,
 
 def test_a_resume_crosses_from_one_loop_to_the_other_bit_for_bit(ssp_path, tmp_path, monkeypatch, kept_checkpoints):
     kept = kept_checkpoints
-    options = dict(stop_time=20.0, overrides=["sensor.seed=3"])
+    options = dict(stop_time=20.0, parameters={"sensor.seed": 3})
     monkeypatch.setenv("COSIM_LOOP", "python")
     simulate(ssp_path, checkpoint=tmp_path / "run.ckpt", checkpoint_every=5.0, output=tmp_path / "python.csv",
              **options)
@@ -75,7 +75,7 @@ def test_an_fmu_failure_is_the_same_error_from_both_loops(ssp_path, tmp_path, mo
     for loop in ("compiled", "python"):
         monkeypatch.setenv("COSIM_LOOP", loop)
         with pytest.raises(CosimError, match="controller: doStep failed at t = 0.5 s.*passes over") as raised:
-            simulate(ssp_path, stop_time=2.0, overrides=["controller.sample_period=0.52"], algorithm=algorithm,
+            simulate(ssp_path, stop_time=2.0, parameters={"controller.sample_period": 0.52}, algorithm=algorithm,
                      output=tmp_path / loop / "run.csv")
         errors[loop] = (str(raised.value), (tmp_path / loop / "run.csv.partial").read_bytes())
     assert errors["compiled"] == errors["python"]

@@ -70,7 +70,7 @@ def test_same_inputs_same_outputs_bit_for_bit(ssp_path):
 
 def test_another_seed_gives_another_noise_sequence(ssp_path):
     first = simulate(ssp_path, stop_time=20.0)
-    second = simulate(ssp_path, stop_time=20.0, overrides=["sensor.seed=2"])
+    second = simulate(ssp_path, stop_time=20.0, parameters={"sensor.seed": 2})
     assert not np.array_equal(first.data["sensor.measurement"], second.data["sensor.measurement"])
 
 
@@ -93,7 +93,7 @@ def test_jacobi_differs_from_gauss_seidel_by_a_first_order_coupling_error(ssp_pa
 
 
 def test_parameter_sets_and_overrides_reach_the_fmus(ssp_path):
-    result = simulate(ssp_path, stop_time=1.0, overrides=["controller.noise_ratio=5", "vehicle.cm_offset=0.0004"])
+    result = simulate(ssp_path, stop_time=1.0, parameters={"controller.noise_ratio": 5, "vehicle.cm_offset": 0.0004})
     assert result.parameters["controller.noise_ratio"] == 5.0
     assert result.parameters["vehicle.cm_offset"] == 0.0004
     assert result.parameters["controller.time_constant"] == 0.2  # from fine_pointing.ssv
@@ -130,7 +130,7 @@ def test_fmu_state_restores_the_run_bit_for_bit(ssp_path):
 ])
 def test_bad_parameters_are_refused_with_one_clear_line(ssp_path, override, message):
     with pytest.raises(CosimError, match=message) as error:
-        simulate(ssp_path, stop_time=1.0, overrides=[override])
+        simulate(ssp_path, stop_time=1.0, parameters=dict([override.split("=")]))
     assert "\n" not in str(error.value)
 
 

@@ -33,7 +33,7 @@ def test_bias_without_the_estimator_is_minus_a_t_c_over_l2():
 
 
 def test_bias_closed_form_against_the_co_simulation(ssp_path):
-    result = simulate(ssp_path, parameter_set="no_cm_estimation", overrides=["sensor.noise_rms=0"], stop_time=300.0)
+    result = simulate(ssp_path, parameter_set="no_cm_estimation", parameters={"sensor.noise_rms": 0}, stop_time=300.0)
     samples = pointing.controller_samples(result.data, 0.5)
     late = samples.time >= 200.0
     # the stepper's 2.54 um steps dither around r = -c; the mean holds the closed form to 0.2 %

@@ -134,7 +134,7 @@ def test_the_api_refuses_the_same_numbers(ssp_path):
                              (dict(stop_time=2, max_steps=10), "more than the limit of 10"),
                              (dict(checkpoint_every=math.nan), "checkpoint interval must be a positive, finite"),
                              (dict(component_steps={"controller": math.inf}), "step of component 'controller'"),
-                             (dict(overrides=["sensor.seed=4294967297"]), "it would wrap to 1")]:
+                             (dict(parameters={"sensor.seed": 4294967297}), "it would wrap to 1")]:
         with pytest.raises(CosimError, match=re.escape(message)):
             simulate(ssp_path, **{"stop_time": 2, **options})
 
@@ -390,7 +390,7 @@ def test_a_journal_line_that_is_not_a_record_is_one_line(ssp_path, here, capsys,
 def test_replicates_with_the_same_inputs_have_keys_of_their_own(tmp_path):
     (tmp_path / "c.toml").write_text(CAMPAIGN.format(ssp="x.ssp").replace("runs = 1", "runs = 3"))
     specs = campaign.run_specs(campaign.load_campaign(tmp_path / "c.toml"), "digest")
-    assert [spec.overrides for spec in specs] == [()] * 3
+    assert [spec.options.parameters for spec in specs] == [()] * 3
     assert len({spec.key for spec in specs}) == 3
 
 
@@ -437,7 +437,7 @@ def test_two_runs_into_one_folder_never_mix(ssp_path, here, capsys):
                  f"into this folder (pid {first.pid}: ", out=here / "out")
     assert "wait for it to finish or choose another folder" in error
     assert first.wait(timeout=120) == 0, first.stderr.read().decode()
-    reference = simulate(ssp_path, stop_time=300, overrides=["sensor.seed=7"]).data
+    reference = simulate(ssp_path, stop_time=300, parameters={"sensor.seed": 7}).data
     assert _same(read_csv(here / "out" / "fine_pointing.csv"), reference)
     assert _tree(here / "out") == {Path("fine_pointing.csv")}  # the lock went with its run
 

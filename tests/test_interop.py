@@ -219,7 +219,7 @@ def test_libcosim_applies_the_component_level_bindings(ssp_path, tmp_path):
     seed = (b'<ssv:Parameter name="seed"><ssv:Integer value="1"/>', b'<ssv:Parameter name="seed"><ssv:Integer value="7"/>')
     variant = _rezip(ssp_path, tmp_path / "seed7.ssp", {"resources/fine_pointing/sensor.ssv": seed})
     libcosim = run_libcosim(variant, stop_time=5.0, step_size=0.05)
-    seven = simulate(ssp_path, stop_time=5.0, algorithm="jacobi", overrides=["sensor.seed=7"]).data
+    seven = simulate(ssp_path, stop_time=5.0, algorithm="jacobi", parameters={"sensor.seed": 7}).data
     one = simulate(ssp_path, stop_time=5.0, algorithm="jacobi").data
     np.testing.assert_allclose(libcosim["sensor.measurement"], seven["sensor.measurement"], rtol=1e-12, atol=1e-18)
     assert not np.allclose(libcosim["sensor.measurement"], one["sensor.measurement"])

@@ -394,7 +394,7 @@ def test_libcosim_runs_the_kite_system_from_its_component_level_bindings(kite_ss
 
 @pytest.mark.parametrize("parameter_set", ["local_vertical", "inertial"])
 def test_closed_loop_settles_in_both_pointing_modes_through_the_master(kite_ssp, parameter_set):
-    quiet = simulate(kite_ssp, parameter_set=parameter_set, overrides=["sensor.noise_rms=0"], stop_time=120.0).data
+    quiet = simulate(kite_ssp, parameter_set=parameter_set, parameters={"sensor.noise_rms": 0}, stop_time=120.0).data
     late = quiet["time"] >= 60.0
     assert quiet["vehicle.attitude"][0] == pytest.approx(80 * ARCSEC)
     assert np.max(np.abs(quiet["vehicle.attitude"][late])) < 0.05 * ARCSEC
@@ -409,7 +409,7 @@ def test_closed_loop_settles_in_both_pointing_modes_through_the_master(kite_ssp,
 
 def test_a_constant_aerodynamic_torque_ten_times_the_estimate_is_absorbed_by_the_estimator(kite_ssp):
     torque = 1.4e-4  # N m: 10 x drag at 250 km on a 1 cm center-of-pressure offset (plant_fmu/README.md)
-    data = simulate(kite_ssp, overrides=["sensor.noise_rms=0", f"vehicle.disturbance_torque={torque!r}"],
+    data = simulate(kite_ssp, parameters={"sensor.noise_rms": 0, "vehicle.disturbance_torque": torque},
                     stop_time=150.0).data
     late = data["time"] >= 100.0
     tension = float(np.mean(data["vehicle.tension"][late]))

@@ -330,7 +330,7 @@ def test_slack_tether_range_and_travel_limit_are_reported_as_events_and_the_run_
     assert cli.main(["run", str(ssp_path), "--stop-time", "30", "--set", "vehicle.initial_rate=0.05",
                      "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
-    result = simulate(ssp_path, stop_time=30, overrides=["vehicle.initial_rate=0.05"])
+    result = simulate(ssp_path, stop_time=30, parameters={"vehicle.initial_rate": 0.05})
     events = {event.variable: event for event in result.events}
     assert set(events) == {"vehicle.slack", "sensor.in_range", "table.saturated"}
     assert events["sensor.in_range"].initial is True and events["vehicle.slack"].initial is False
@@ -402,14 +402,14 @@ def test_a_failed_run_keeps_its_partial_file_and_the_previous_output(ssp_path, t
     final = tmp_path / "run.csv"
     final.write_text("old results\n")
     with pytest.raises(CosimError, match="passes over the sample instant"):
-        simulate(ssp_path, stop_time=2, output=final, overrides=["controller.sample_period=0.52"])
+        simulate(ssp_path, stop_time=2, output=final, parameters={"controller.sample_period": 0.52})
     assert final.read_text() == "old results\n"
     assert len(read_csv(partial_path(final))) >= 1
 
 
 def test_a_resumed_run_gives_the_same_results_bit_for_bit(ssp_path, tmp_path, kept_checkpoints):
     kept = kept_checkpoints
-    options = dict(stop_time=30, overrides=["vehicle.disturbance_torque_psd=1e-9"])
+    options = dict(stop_time=30, parameters={"vehicle.disturbance_torque_psd": 1e-9})
     whole = simulate(ssp_path, checkpoint=tmp_path / "run.ckpt", checkpoint_every=7.5,
                      output=tmp_path / "whole.csv", **options)
     assert sorted(kept) == [150, 300, 450, 600]
@@ -422,7 +422,7 @@ def test_a_resumed_run_gives_the_same_results_bit_for_bit(ssp_path, tmp_path, ke
 def test_a_resume_with_another_configuration_or_a_foreign_file_is_refused(ssp_path, tmp_path, capsys):
     simulate(ssp_path, stop_time=2, checkpoint=tmp_path / "run.ckpt")
     with pytest.raises(CosimError, match=r"run.ckpt: the checkpoint was taken with overrides = \[\]"):
-        simulate(ssp_path, stop_time=2, resume=tmp_path / "run.ckpt", overrides=["sensor.seed=2"])
+        simulate(ssp_path, stop_time=2, resume=tmp_path / "run.ckpt", parameters={"sensor.seed": 2})
     (tmp_path / "junk.ckpt").write_bytes(b"junk")
     _refused(capsys, ssp_path, "junk.ckpt: not a readable checkpoint", "--resume", str(tmp_path / "junk.ckpt"))
 
@@ -445,7 +445,7 @@ def test_a_killed_run_resumed_from_its_checkpoint_by_the_cli_matches_an_uninterr
 
 
 def _run_in_worker(ssp_path):
-    return simulate(ssp_path, stop_time=10, overrides=["vehicle.disturbance_torque_psd=1e-9"]).data
+    return simulate(ssp_path, stop_time=10, parameters={"vehicle.disturbance_torque_psd": 1e-9}).data
 
 
 def test_same_ssp_parameters_and_seeds_give_identical_results_across_runs_processes_and_workers(ssp_path, tmp_path):
@@ -455,7 +455,7 @@ def test_same_ssp_parameters_and_seeds_give_identical_results_across_runs_proces
         with ProcessPoolExecutor(workers) as pool:
             for there in pool.map(_run_in_worker, [ssp_path] * 2):
                 assert _same(here, there)
-    changed = simulate(ssp_path, stop_time=10, overrides=["vehicle.disturbance_torque_psd=1e-9", "vehicle.seed=2"])
+    changed = simulate(ssp_path, stop_time=10, parameters={"vehicle.disturbance_torque_psd": 1e-9, "vehicle.seed": 2})
     assert not np.array_equal(here["vehicle.attitude"], changed.data["vehicle.attitude"])
 
 
@@ -475,7 +475,7 @@ def test_a_shortened_soak_keeps_memory_time_and_attitude_in_bounds(ssp_path):
 
 def test_an_fmu_failure_carries_its_component_call_time_and_status_as_data(ssp_path, fmu_paths, tmp_path):
     with pytest.raises(FmuError) as refused:
-        simulate(ssp_path, overrides=["vehicle.mass=-1"], stop_time=1.0)
+        simulate(ssp_path, parameters={"vehicle.mass": -1}, stop_time=1.0)
     assert isinstance(refused.value, RuntimeError)
     assert refused.value.fields() == {"component": "vehicle", "function": "fmi2ExitInitializationMode", "time": 0.0,
                                       "status": "error", "model_message": refused.value.model_message}

@@ -6,12 +6,12 @@ from cosim.errors import CosimError
 from cosim.simulation import Session, shared_session, simulate
 
 RUNS = [
-    dict(stop_time=40.0, overrides=["sensor.seed=3", "vehicle.disturbance_torque_psd=1e-9"]),
+    dict(stop_time=40.0, parameters={"sensor.seed": 3, "vehicle.disturbance_torque_psd": 1e-9}),
     dict(stop_time=10.0),
     dict(stop_time=20.0, parameter_set="lag_model_table", algorithm="jacobi"),
-    dict(stop_time=15.0, overrides=["vehicle.initial_rate=0.05"]),  # events: a slack tether, the sensor out of range
+    dict(stop_time=15.0, parameters={"vehicle.initial_rate": 0.05}),  # events: a slack tether, the sensor out of range
     dict(stop_time=12.0, step_size=0.1, component_steps={"controller": 0.5}),
-    dict(stop_time=30.0, parameter_set="no_cm_estimation", overrides=["controller.noise_ratio=2"]),
+    dict(stop_time=30.0, parameter_set="no_cm_estimation", parameters={"controller.noise_ratio": 2}),
 ]
 
 
@@ -36,20 +36,20 @@ def test_runs_on_reset_instances_are_fresh_runs_bit_for_bit(ssp_path):
 
 def test_a_failed_run_is_the_fresh_error_and_the_next_run_is_fresh(ssp_path):
     with Session(ssp_path) as session:
-        session.simulate(stop_time=5.0, overrides=["sensor.seed=9"])
-        for bad, message in ((["controller.sample_period=0.52"], "controller: doStep failed at t = 0.5 s"),
-                             (["vehicle.mass=-1"], "mass must be positive"),
-                             (["vehicle.colour=1"], "vehicle has no variable 'colour'")):
+        session.simulate(stop_time=5.0, parameters={"sensor.seed": 9})
+        for bad, message in (({"controller.sample_period": 0.52}, "controller: doStep failed at t = 0.5 s"),
+                             ({"vehicle.mass": -1}, "mass must be positive"),
+                             ({"vehicle.colour": 1}, "vehicle has no variable 'colour'")):
             with pytest.raises(CosimError) as fresh:
-                simulate(ssp_path, stop_time=2.0, overrides=bad)
+                simulate(ssp_path, stop_time=2.0, parameters=bad)
             with pytest.raises(CosimError, match=message) as reused:
-                session.simulate(stop_time=2.0, overrides=bad)
+                session.simulate(stop_time=2.0, parameters=bad)
             assert str(reused.value) == str(fresh.value)
             _same(session.simulate(**RUNS[3]), simulate(ssp_path, **RUNS[3]))
 
 
 def test_a_checkpointed_and_resumed_run_in_a_session_is_the_fresh_one(ssp_path, tmp_path):
-    options = dict(stop_time=10.0, overrides=["sensor.seed=5"], checkpoint_every=5.0)
+    options = dict(stop_time=10.0, parameters={"sensor.seed": 5}, checkpoint_every=5.0)
     with Session(ssp_path) as session:
         session.simulate(stop_time=3.0)
         session.simulate(checkpoint=tmp_path / "a.ckpt", output=tmp_path / "a.csv", **options)

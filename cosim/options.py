@@ -1,0 +1,248 @@
+"""The options of a run as one frozen value, checked once, from the API and the command line down to the run."""
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Dict, Iterable, Optional, Tuple, Union
+
+import numpy as np
+
+from .algorithm import ALGORITHMS
+from .errors import CosimError, CosimTypeError
+from .limits import MAX_STEPS
+from .ssp import suggest
+from .system import parse_override
+
+__all__ = ["RunOptions", "Value", "parse_parameters", "run_options", "value_text"]
+
+#: A parameter's value: a number (numpy scalars too), a bool (``numpy.bool_`` too) or a text the FMU's type reads.
+Value = Union[bool, int, float, str]
+
+
+def _kind(value) -> str:
+    """``a list``, ``an int``: the type given, for a message."""
+    name = type(value).__name__
+    return f"{'an' if name[0] in 'aeiou' else 'a'} {name}"
+
+
+def _is_bool(value) -> bool:
+    return isinstance(value, (bool, np.bool_))
+
+
+def _is_number(value) -> bool:
+    """A real number, numpy's included; a bool is not one (``True + 1`` is an accident, not a step)."""
+    return isinstance(value, numbers.Real) and not _is_bool(value)
+
+
+def _number(value, argument: str) -> float:
+    if not _is_number(value):
+        raise CosimTypeError(f"{argument} must be a number, got {_kind(value)}")
+    return float(value)
+
+
+def _seconds(value, argument: str, what: str) -> float:
+    """``value`` as a finite, positive number of seconds: a wrong type names ``argument``, a wrong value ``what``."""
+    seconds = _number(value, argument)
+    if not math.isfinite(seconds) or not seconds > 0:
+        raise CosimError(f"{what} must be a positive, finite number of seconds, got {seconds!r}")
+    return seconds
+
+
+def _optional_text(value, argument: str) -> Optional[str]:
+    if value is not None and not isinstance(value, str):
+        raise CosimTypeError(f"{argument} must be a str or None, got {_kind(value)}")
+    return value
+
+
+def _path(value, argument: str) -> Optional[Path]:
+    if value is None:
+        return None
+    if not isinstance(value, (str, os.PathLike)) or isinstance(os.fspath(value), bytes):
+        raise CosimTypeError(f"{argument} must be a path (str or os.PathLike), got {_kind(value)}")
+    return Path(value)
+
+
+def _mapping(value, argument: str, of: str) -> Iterable[Tuple[str, object]]:
+    """The ``(name, value)`` pairs of a mapping with str keys, in its order (or of the pairs a RunOptions keeps)."""
+    if isinstance(value, tuple) and all(isinstance(pair, tuple) and len(pair) == 2 for pair in value) \
+            and len({name for name, _ in value}) == len(value):
+        value = dict(value)
+    if not isinstance(value, Mapping):
+        raise CosimTypeError(f"{argument} must be a mapping of {of}, got {_kind(value)}")
+    for name in value:
+        if not isinstance(name, str):
+            raise CosimTypeError(f"{argument}: the name {name!r} is {_kind(name)}, not a str")
+    return value.items()
+
+
+def _parameter(name: str, value) -> Value:
+    if "=" in name or "." not in name:
+        raise CosimError(f"parameters: '{name}' is not a component.variable name")
+    if _is_bool(value):
+        return bool(value)
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if _is_number(value):
+        if not math.isfinite(value):
+            raise CosimError(f"parameters: {name} = {float(value)!r} is not finite")
+        return float(value)
+    if isinstance(value, str):
+        if not value.strip():
+            raise CosimError(f"parameters: {name} = {value!r} is an empty text")
+        return value
+    raise CosimTypeError(f"parameters: {name} is {_kind(value)}, not a number, bool or str")
+
+
+def _names(value, argument: str) -> Optional[Tuple[str, ...]]:
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        hint = f" (one name is a list of one: [{value!r}])" if isinstance(value, str) else ""
+        raise CosimTypeError(f"{argument} must be a sequence of component.variable names, got {_kind(value)}{hint}")
+    for name in value:
+        if not isinstance(name, str):
+            raise CosimTypeError(f"{argument}: {name!r} is {_kind(name)}, not a str")
+    return tuple(value)
+
+
+def value_text(value: Value) -> str:
+    """A parameter value as the master's ``--set`` reads it (the repr of a float round-trips exactly)."""
+    if _is_bool(value):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return value
+    return repr(int(value)) if isinstance(value, numbers.Integral) else repr(float(value))
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Everything a run is asked to do besides the ``.ssp``: checked once, when it is made.
+
+    Mappings are kept as ``((name, value), ...)`` pairs in their order, so an
+    options value is hashable, compares by value and pickles (campaign workers
+    receive one per run); numpy scalars become Python numbers.  A type that is
+    not the documented one is a :class:`~cosim.errors.CosimTypeError`, a value
+    a :class:`~cosim.errors.CosimError`; both one line naming the option.  What
+    needs the SSD (the stop time after its start, a whole number of steps, the
+    names of parameters, outputs and components) is checked when the run starts.
+
+    Parameters
+    ----------
+    parameter_set : str, optional
+        An ``.ssv`` of the archive's resources (``--params``), replacing the
+        SSD's system-level parameter binding.
+    parameters : mapping of str to number, bool or str
+        ``{"component.variable": value}``, applied after the SSD's bindings
+        and the parameter set (``--set``); a str is read by the variable's type.
+    stop_time, step_size : float, optional
+        Default to the SSD's DefaultExperiment and its fixed-step annotation.
+    algorithm : ``"gauss-seidel"`` (components in dependency order) or ``"jacobi"``
+    component_steps : mapping of str to float
+        A component's own step [s], a whole multiple of ``step_size``.
+    outputs : sequence of str, optional
+        The ``component.variable`` outputs to record besides ``time`` (default: all).
+    output_interval : float, optional
+        Record every so many seconds, a whole number of steps, and the last
+        communication point (default: every step).
+    output : path, optional
+        A CSV to stream the rows to: they go to ``output.partial`` as they are
+        produced and the file is renamed to ``output`` when the run ends; its
+        folder is held for the run (:func:`cosim.outputs.hold`).
+    checkpoint : path, optional
+        A checkpoint file, rewritten atomically every ``checkpoint_every``
+        simulated seconds (default: a tenth of the run) and at the end.
+    checkpoint_every : float, optional
+    resume : path, optional
+        A checkpoint to resume from; the run's configuration must be the
+        checkpoint's, and the results are bit for bit those of an uninterrupted run.
+    max_steps : int
+        Refuse a run of more communication steps than this.
+    """
+
+    parameter_set: Optional[str] = None
+    parameters: Tuple[Tuple[str, Value], ...] = ()
+    stop_time: Optional[float] = None
+    step_size: Optional[float] = None
+    algorithm: str = "gauss-seidel"
+    component_steps: Tuple[Tuple[str, float], ...] = ()
+    outputs: Optional[Tuple[str, ...]] = None
+    output_interval: Optional[float] = None
+    output: Optional[Path] = None
+    checkpoint: Optional[Path] = None
+    checkpoint_every: Optional[float] = None
+    resume: Optional[Path] = None
+    max_steps: int = MAX_STEPS
+
+    def __post_init__(self):
+        def put(name, value):  # frozen: set once, here
+            object.__setattr__(self, name, value)
+
+        put("parameter_set", _optional_text(self.parameter_set, "parameter_set"))
+        put("parameters", tuple((name, _parameter(name, value)) for name, value in
+                                _mapping(self.parameters, "parameters", "component.variable names to values")))
+        for name in ("stop_time", "step_size"):  # finite, positive and after the start: the SSD's (time_grid)
+            value = getattr(self, name)
+            put(name, None if value is None else _number(value, name))
+        if not isinstance(self.algorithm, str):
+            raise CosimTypeError(f"algorithm must be a str, got {_kind(self.algorithm)}")
+        if self.algorithm not in ALGORITHMS:
+            raise CosimError(f"unknown algorithm '{self.algorithm}' (choose {', '.join(ALGORITHMS)})")
+        put("component_steps", tuple((name, _seconds(value, f"component_steps: {name}", f"step of component '{name}'"))
+                                     for name, value in _mapping(self.component_steps, "component_steps",
+                                                                 "component names to seconds")))
+        put("outputs", _names(self.outputs, "outputs"))
+        for name, what in (("output_interval", "output interval"), ("checkpoint_every", "checkpoint interval")):
+            value = getattr(self, name)
+            put(name, None if value is None else _seconds(value, name, what))
+        for name in ("output", "checkpoint", "resume"):
+            put(name, _path(getattr(self, name), name))
+        if not isinstance(self.max_steps, numbers.Integral) or _is_bool(self.max_steps):
+            raise CosimTypeError(f"max_steps must be an int, got {_kind(self.max_steps)}")
+        put("max_steps", int(self.max_steps))
+
+    def settings(self) -> Tuple[str, ...]:
+        """The parameters as ``component.variable=value`` texts, as the system reads them and checkpoints record."""
+        return tuple(f"{name}={value_text(value)}" for name, value in self.parameters)
+
+    def configuration(self, ssp_sha256: str, stop: float, step: float) -> Dict[str, object]:
+        """What a checkpoint records of the run and a resume must repeat (the keys of :data:`checkpoint.CONFIGURATION`).
+
+        ``stop`` and ``step`` are the run's, the SSD's defaults filled in.
+        """
+        return json.loads(json.dumps({
+            "ssp_sha256": ssp_sha256, "parameter_set": self.parameter_set, "overrides": list(self.settings()),
+            "stop_time": stop, "step_size": step, "algorithm": self.algorithm,
+            "component_steps": dict(self.component_steps),
+            "output_variables": None if self.outputs is None else list(self.outputs),
+            "output_interval": self.output_interval}))
+
+
+_FIELDS = tuple(field.name for field in fields(RunOptions))
+
+
+def run_options(options: Optional[RunOptions] = None, **changes) -> RunOptions:
+    """``options`` with ``changes`` (or the defaults with them), checked; an unknown option is refused naming it."""
+    for name in changes:
+        if name not in _FIELDS:
+            raise CosimTypeError(f"unknown run option '{name}'{suggest(name, _FIELDS)}")
+    if options is None:
+        return RunOptions(**changes)
+    if not isinstance(options, RunOptions):
+        raise CosimTypeError(f"options must be a RunOptions, got {_kind(options)}")
+    return replace(options, **changes) if changes else options
+
+
+def parse_parameters(texts: Sequence[str]) -> Dict[str, str]:
+    """``component.variable=value`` texts (``--set``) as :attr:`RunOptions.parameters`; a name twice is refused."""
+    parameters: Dict[str, str] = {}
+    for text in texts:
+        name, value = parse_override(text)
+        if name in parameters:
+            raise CosimError(f"--set {name} is given twice ({name}={parameters[name]} and {text.strip()})")
+        parameters[name] = value
+    return parameters
