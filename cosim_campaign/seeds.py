@@ -59,8 +59,8 @@ def run_specs(campaign: Campaign, ssp_digest: str) -> List[RunSpec]:
             values = {**grid_values, **drawn}
             ordered = tuple((name, values[name]) for name in campaign.varied)
             options = RunOptions(parameter_set=campaign.parameter_set,
-                                 parameters={**campaign.parameters, **dict(ordered)}, stop_time=campaign.stop_time, step_size=campaign.step_size,
-                                 algorithm=campaign.algorithm)
+                                 parameters={**campaign.parameters, **dict(ordered)}, stop_time=campaign.stop_time,
+                                 step_size=campaign.step_size, algorithm=campaign.algorithm)
             # the replicate too: without seeds or draws, replicates have the same inputs and are still runs of their own
             identity = json.dumps([ssp_digest, campaign.parameter_set, campaign.stop_time, campaign.step_size,
                                    campaign.algorithm, options.settings(), campaign.metrics, replicate])
