@@ -1,4 +1,4 @@
-"""The paper's experiments as closed-loop cases: a parameter set of the SSP and overrides per row."""
+"""The paper's experiments as closed-loop cases: a parameter set of the SSP and ``--set`` texts per row."""
 
 from __future__ import annotations
 
@@ -55,20 +55,20 @@ EXPERIMENTS = ("fig9", "table1", "table2", "fig11", "fig12", "roots", "misalignm
 
 @dataclass(frozen=True)
 class Case:
-    """One configuration of the closed loop: a parameter set of the SSP and ``--set`` overrides."""
+    """One configuration of the closed loop: a parameter set of the SSP and ``--set`` texts."""
 
     parameter_set: str
-    overrides: Tuple[str, ...] = ()
+    settings: Tuple[str, ...] = ()  # "component.variable=value", as the row's cosim run line writes them
     noisy: bool = True  # run once per seed; a noise-free case runs once
 
     @property
     def command(self) -> str:
         """The ``cosim run`` line that reproduces this case (seed 1)."""
-        return " ".join(["cosim run --params", self.parameter_set] + [f"--set {o}" for o in self.overrides])
+        return " ".join(["cosim run --params", self.parameter_set] + [f"--set {o}" for o in self.settings])
 
 
-def _fine_pointing(*overrides: str, noisy: bool = True) -> Case:
-    return Case("fine_pointing", tuple(overrides), noisy)
+def _fine_pointing(*settings: str, noisy: bool = True) -> Case:
+    return Case("fine_pointing", tuple(settings), noisy)
 
 
 def experiment_cases(experiments: Sequence[str] = EXPERIMENTS) -> Dict[str, Case]:
@@ -99,13 +99,13 @@ def experiment_cases(experiments: Sequence[str] = EXPERIMENTS) -> Dict[str, Case
     if "fig11" in experiments:
         for offset in CM_ERRORS:
             for ratio in paper.TABLE1:
-                overrides = [] if offset == 0.40e-3 else [f"vehicle.cm_offset={offset:g}"]
+                settings = [] if offset == 0.40e-3 else [f"vehicle.cm_offset={offset:g}"]
                 if ratio != FIG10_RATIO:
-                    overrides.append(f"controller.noise_ratio={ratio:g}")
-                cases[f"fig11/{offset * 1e3:.2f}/{ratio:g}"] = Case("no_cm_estimation", tuple(overrides))
-            overrides = [] if offset == 0.40e-3 else [f"vehicle.cm_offset={offset:g}"]
+                    settings.append(f"controller.noise_ratio={ratio:g}")
+                cases[f"fig11/{offset * 1e3:.2f}/{ratio:g}"] = Case("no_cm_estimation", tuple(settings))
+            settings = [] if offset == 0.40e-3 else [f"vehicle.cm_offset={offset:g}"]
             cases[f"fig11_estimator/{offset * 1e3:.2f}/{FIG10_RATIO:g}"] = Case(
-                "no_cm_estimation", tuple(overrides) + ("controller.estimate_cm=true",))
+                "no_cm_estimation", tuple(settings) + ("controller.estimate_cm=true",))
     if "misalignment" in experiments:
         cases["misalignment/without"] = Case("realistic_misalignment")
         cases["misalignment/with"] = Case("realistic_misalignment", ("controller.estimate_cm=true",))

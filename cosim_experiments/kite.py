@@ -54,11 +54,11 @@ KEPT_COLUMNS = ("time", "vehicle.attitude", "controller.attitude_prior", "table.
 
 @dataclass(frozen=True)
 class KiteCase:
-    """One closed-loop case: which system, its parameter set, ``--set`` overrides and the run's length."""
+    """One closed-loop case: which system, its parameter set, ``--set`` texts and the run's length."""
 
     system: str  # "lab" or "kite"
     parameter_set: str
-    overrides: Tuple[str, ...]
+    settings: Tuple[str, ...]
     stop_time: float
     label: str
 
@@ -66,7 +66,7 @@ class KiteCase:
         """The ``cosim run`` line of this case (seed 1); the laboratory's SSP is cosim run's default."""
         where = [] if self.system == "lab" else [f"ssp/{ssp_names[self.system]}"]
         return " ".join(["cosim run", *where, "--params", self.parameter_set, "--stop-time", f"{self.stop_time:g}",
-                         *[f"--set {o}" for o in self.overrides]])
+                         *[f"--set {o}" for o in self.settings]])
 
 
 CASES: Dict[str, KiteCase] = {
@@ -156,7 +156,7 @@ def run_metrics(data: np.ndarray, sample_period: float, stop_time: float) -> Dic
 def run_case(system_path: str, key: str, case: KiteCase, seed: int, keep: bool) -> Tuple[str, int, dict, object]:
     """One run of ``case`` with the sensor seeded by ``seed``: ``(key, seed, metrics, kept columns or None)``."""
     result = simulate(system_path, parameter_set=case.parameter_set,
-                      parameters={**parse_parameters(case.overrides), "sensor.seed": seed}, stop_time=case.stop_time)
+                      parameters={**parse_parameters(case.settings), "sensor.seed": seed}, stop_time=case.stop_time)
     data = result.data
     if case.system == "lab":  # the laboratory vehicle has no line of action of its own: the tether's angle
         data = _with_lab_columns(data)

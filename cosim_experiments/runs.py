@@ -57,7 +57,7 @@ def motion_metrics(data: np.ndarray, start: float = 200.0) -> Dict[str, float]:
 
 def run_case(ssp_path: str, key: str, case: Case, seed: int, stop_time: float, keep_data: bool) -> CaseOutcome:
     """Run one case with the sensor seeded by ``seed``; a failing run is reported, not raised."""
-    parameters = {**parse_parameters(case.overrides), "sensor.seed": seed}
+    parameters = {**parse_parameters(case.settings), "sensor.seed": seed}
     started = wallclock.perf_counter()
     try:
         # the worker's FMU instances, reset between runs: the same results as new ones, without their setup

@@ -35,7 +35,7 @@ def test_every_experiment_case_names_a_parameter_set_of_the_ssp(ssp_path):
             assert case.parameter_set in structure.parameter_sets, key
             assert case.command.startswith(f"cosim run --params {case.parameter_set}")
             values = structure.parameter_set(case.parameter_set)
-            for override in case.overrides:
+            for override in case.settings:
                 assert override.split("=")[0] in values, (key, override)
     finally:
         structure.close()
