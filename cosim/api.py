@@ -15,7 +15,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from .observers import Observer
-from .options import RunOptions, run_options
+from .options import RunOptions, as_path, run_options
 from .ssp import suggest
 from .simulation import SimulationResult
 from .simulation import simulate as _simulate
@@ -151,7 +151,7 @@ def simulate(ssp=None, options: Optional[RunOptions] = None, *, observers: Seque
     >>> cosim_metrics.pointing.window_metrics(result.data, 100.0, 200.0)["true_attitude_rms_100_200"]  # doctest: +SKIP
     """
     options = run_options(options, **changes)  # checked before anything is built
-    ssp_path = Path(ssp) if ssp is not None else build().ssp
+    ssp_path = as_path(ssp, "ssp") or build().ssp
     raw: SimulationResult = _simulate(ssp_path, options, observers=observers)
     configuration = {"ssp": str(ssp_path), "parameter_set": options.parameter_set,
                      "parameters": dict(options.parameters), "stop_time": float(raw.data["time"][-1]),

@@ -18,7 +18,7 @@ from .limits import MAX_STEPS
 from .ssp import suggest
 from .system import parse_override
 
-__all__ = ["RunOptions", "Value", "parse_parameters", "run_options", "value_text"]
+__all__ = ["RunOptions", "Value", "as_path", "parse_parameters", "run_options", "value_text"]
 
 #: A parameter's value: a number (numpy scalars too), a bool (``numpy.bool_`` too) or a text the FMU's type reads.
 Value = Union[bool, int, float, str]
@@ -59,8 +59,9 @@ def _optional_text(value, argument: str) -> Optional[str]:
     return value
 
 
-def _path(value, argument: str) -> Optional[Path]:
-    if value is None:
+def as_path(value, argument: str, optional: bool = True) -> Optional[Path]:
+    """``value`` (a str or an ``os.PathLike``, or None if ``optional``) as a Path; else refused naming ``argument``."""
+    if value is None and optional:
         return None
     if not isinstance(value, (str, os.PathLike)) or isinstance(os.fspath(value), bytes):
         raise CosimTypeError(f"{argument} must be a path (str or os.PathLike), got {_kind(value)}")
@@ -200,7 +201,7 @@ class RunOptions:
             value = getattr(self, name)
             put(name, None if value is None else _seconds(value, name, what))
         for name in ("output", "checkpoint", "resume"):
-            put(name, _path(getattr(self, name), name))
+            put(name, as_path(getattr(self, name), name))
         if not isinstance(self.max_steps, numbers.Integral) or _is_bool(self.max_steps):
             raise CosimTypeError(f"max_steps must be an int, got {_kind(self.max_steps)}")
         put("max_steps", int(self.max_steps))

@@ -29,7 +29,7 @@ from .errors import CosimError, CosimTypeError
 from .execution import Execution
 from .interruption import InterruptionCheck
 from .limits import MAX_STEPS
-from .options import RunOptions, run_options
+from .options import RunOptions, as_path, run_options
 from .observers import Checkpointer, Event, EventDetector, Observer
 from .recorder import Recorder, partial_path
 from .instance import LogRecord
@@ -125,7 +125,8 @@ def simulate(ssp_path, options: Optional[RunOptions] = None, *, observers: Seque
     --------
     Session : many runs of one SSP in one process, on the same FMU instances
     """
-    return _checked_run(None, ssp_path, run_options(options, **changes), observers)
+    options = run_options(options, **changes)
+    return _checked_run(None, as_path(ssp_path, "ssp_path", optional=False), options, observers)
 
 
 class Session:
@@ -140,7 +141,7 @@ class Session:
     """
 
     def __init__(self, ssp_path):
-        self.ssp_path = Path(ssp_path)
+        self.ssp_path = as_path(ssp_path, "ssp_path", optional=False)
         self._structure = ssp.load(ssp_path)
         self._digest = checkpoints.file_digest(ssp_path)
         self._system = None

@@ -150,6 +150,11 @@ def test_the_api_refuses_a_wrong_type_before_building_anything(monkeypatch):
         assert str(refused.value) == message
     with pytest.raises(CosimTypeError, match="^observers must be a sequence of cosim.observers.Observer, got a list"):
         cosim.simulate(Path("x.ssp"), observers=[print])
+    with pytest.raises(CosimTypeError, match=r"^ssp must be a path \(str or os.PathLike\), got a list$"):
+        cosim.simulate(["x.ssp"])
+    for master in (simulate, Session):
+        with pytest.raises(CosimTypeError, match=r"^ssp_path must be a path \(str or os.PathLike\), got a NoneType$"):
+            master(None)
 
 
 def test_numpy_scalars_run_the_same_bits_as_python_numbers(ssp_path):
