@@ -27,7 +27,7 @@ Value = Union[bool, int, float, str]
 def _kind(value) -> str:
     """``a list``, ``an int``: the type given, for a message."""
     name = type(value).__name__
-    return f"{'an' if name[0] in 'aeiou' else 'a'} {name}"
+    return f"{'an' if name[0].lower() in 'aeiou' else 'a'} {name}"
 
 
 def _is_bool(value) -> bool:
@@ -105,9 +105,9 @@ def _names(value, argument: str) -> Optional[Tuple[str, ...]]:
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
         hint = f" (one name is a list of one: [{value!r}])" if isinstance(value, str) else ""
         raise CosimTypeError(f"{argument} must be a sequence of component.variable names, got {_kind(value)}{hint}")
-    for name in value:
+    for index, name in enumerate(value):
         if not isinstance(name, str):
-            raise CosimTypeError(f"{argument}: {name!r} is {_kind(name)}, not a str")
+            raise CosimTypeError(f"{argument}: item {index} is {_kind(name)}, not a str")
     return tuple(value)
 
 

@@ -28,7 +28,7 @@ TYPE_REFUSALS = {
                            "(one name is a list of one: ['vehicle.attitude'])"),
     "outputs as a set": (dict(outputs={"vehicle.attitude"}),
                          "outputs must be a sequence of component.variable names, got a set"),
-    "an output name that is not a str": (dict(outputs=["vehicle.attitude", 3]), "outputs: 3 is an int, not a str"),
+    "an output name that is not a str": (dict(outputs=["vehicle.attitude", 3]), "outputs: item 1 is an int, not a str"),
     "algorithm as a list": (dict(algorithm=["jacobi"]), "algorithm must be a str, got a list"),
     "component_steps as a list": (dict(component_steps=[("controller", 0.5)]),
                                   "component_steps must be a mapping of component names to seconds, got a list"),
@@ -36,7 +36,8 @@ TYPE_REFUSALS = {
                                  "component_steps: controller must be a number, got a str"),
     "stop_time as text": (dict(stop_time="10"), "stop_time must be a number, got a str"),
     "step_size as a bool": (dict(step_size=True), "step_size must be a number, got a bool"),
-    "step_size as a numpy bool": (dict(step_size=np.bool_(True)), "step_size must be a number, got a bool"),
+    "step_size as a numpy bool": (dict(step_size=np.bool_(True)),  # numpy.bool_ is named bool from numpy 2 on
+                                  f"step_size must be a number, got a {type(np.bool_(True)).__name__}"),
     "output_interval as a list": (dict(output_interval=[1.0]), "output_interval must be a number, got a list"),
     "checkpoint_every as text": (dict(checkpoint_every="5"), "checkpoint_every must be a number, got a str"),
     "parameter_set as a list": (dict(parameter_set=["fine_pointing"]),
