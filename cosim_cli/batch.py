@@ -7,6 +7,8 @@ from pathlib import Path
 
 from cosim import outputs
 
+from .building import built
+
 __all__ = ["DEFAULT_REPORTS", "bench_command", "campaign_command", "new_folder", "reproduce_command"]
 
 #: Where reproduce and bench write by default: a new folder per call, never the committed reports/ and bench/.
@@ -34,9 +36,9 @@ def campaign_command(arguments) -> int:
         plan = replace(plan, output=Path(arguments.out))
     campaign.check_size(plan, arguments.max_runs)
     outputs.check_folder(plan.output, "--out" if arguments.out is not None else f"{plan.source.name}: output")
-    ssp_path = plan.ssp_path if plan.ssp_path is not None else build.build_all()[1]
+    ssp_path = plan.ssp_path if plan.ssp_path is not None else built()[1]
     if ssp_path == build.kite_ssp_path(build.builder.SSP_DIR / build.builder.SSP_NAME) and not ssp_path.exists():
-        build.build_all()  # the KITE system that cosim build writes, not built yet
+        built()  # the KITE system that cosim build writes, not built yet
     if arguments.benchmark:
         print(f"{plan.name}: {len(plan.points) * plan.runs} runs on each backend, from scratch")
         from cosim_tools.bench_campaign import benchmark
@@ -92,12 +94,11 @@ def reproduce_command(arguments) -> None:
 
 
 def bench_command(arguments) -> None:
-    import cosim_build as build
     from cosim_tools import bench
 
     out = Path(arguments.out) if arguments.out is not None else new_folder("bench")
     outputs.check_folder(out, "--out")
-    ssp_path = Path(arguments.ssp) if arguments.ssp else build.build_all()[1]
+    ssp_path = Path(arguments.ssp) if arguments.ssp else built()[1]
     with outputs.hold(out, "--out"):
         bench.run_benchmark(ssp_path, out, repetitions=arguments.repetitions, quick=arguments.quick,
                             campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours)

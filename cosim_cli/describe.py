@@ -6,9 +6,11 @@ from typing import List
 
 from cosim import interruption, ssp
 from cosim.errors import CosimError
-from cosim.instance import Slave
 from cosim.fmu_loader import load_fmu
+from cosim.instance import Slave
 from cosim.system import build_system
+
+from .building import built
 
 __all__ = ["info", "validate"]
 
@@ -106,11 +108,10 @@ def validate(path) -> str:
             return (f"{path.name}: valid FMI {description.fmiVersion} co-simulation FMU "
                     f"({len(description.modelVariables)} variables); it initializes with its start values")
         if kind == "campaign":
-            import cosim_build as build
             import cosim_campaign as campaign
 
             plan = campaign.load_campaign(path)
-            ssp_path = plan.ssp_path if plan.ssp_path is not None else build.build_all()[1]
+            ssp_path = plan.ssp_path if plan.ssp_path is not None else built()[1]
             checked = campaign.preflight(campaign.check_parameters(plan, ssp_path), ssp_path)
             return (f"{path.name}: valid campaign, {len(checked.points) * checked.runs} runs "
                     f"({len(checked.points)} grid points x {checked.runs}); every value checked by the FMUs")

@@ -20,6 +20,7 @@ from cosim.errors import CosimError, CosimWarning, Interrupted
 from cosim.limits import MAX_RUNS, MAX_STEPS
 
 from .batch import DEFAULT_REPORTS, bench_command, campaign_command, reproduce_command
+from .building import built
 
 DESCRIPTION = "The tethered-satellite pointing testbed: FMUs, an SSP and a co-simulation master."
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -108,12 +109,7 @@ def run(arguments) -> None:
     if arguments.checkpoint:
         outputs.check_file(arguments.checkpoint, "--checkpoint")
     options = _run_options(arguments, out / f"{name}.csv")
-    if arguments.ssp is not None:
-        ssp_path = Path(arguments.ssp)
-    else:
-        import cosim_build as build  # only to build: importing the builder costs a run a fifth of a second
-
-        ssp_path = build.build_all()[1]
+    ssp_path = Path(arguments.ssp) if arguments.ssp is not None else built()[1]
     with outputs.hold(out, "--out"):
         _run(arguments, options, name, out, ssp_path)
 
@@ -159,7 +155,7 @@ def _run(arguments, options, name: str, out: Path, ssp_path: Path) -> None:
 def build_command(arguments) -> None:
     import cosim_build as build
 
-    fmus, ssp = build.build_all(Path(arguments.out) if arguments.out else None)
+    fmus, ssp = built(Path(arguments.out) if arguments.out else None)
     for path in fmus + [ssp, build.kite_ssp_path(ssp)]:
         print(path)
 

@@ -59,14 +59,15 @@ def test_version_is_the_package_version(capsys):
     assert capsys.readouterr().out.strip() == f"cosim {version('tethered-pointing')}"
 
 
-def test_a_build_without_a_c_compiler_is_one_line_and_exit_2(monkeypatch, capsys):
+def test_a_build_without_a_c_compiler_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path):
     # the CLI imports the builder only when it builds: its error is still recognized as a build error
+    # (into an empty folder: a current build elsewhere is reused without compiling)
     from cosim_build import native
 
     monkeypatch.setattr(native, "COMPILER", "no-such-compiler")
     native._compile.cache_clear()
     try:
-        assert cli.main(["build"]) == 2
+        assert cli.main(["build", "--out", str(tmp_path / "out")]) == 2
     finally:
         native._compile.cache_clear()
     error = capsys.readouterr().err

@@ -36,3 +36,14 @@ def test_a_stamp_that_is_not_a_build_makes_it_stale(tmp_path):
         assert not build.is_current(tmp_path), text
     stamp.unlink()
     assert not build.is_current(tmp_path)
+
+
+def test_the_commands_say_in_one_line_when_they_build_and_nothing_when_they_reuse(tmp_path, capsys):
+    from cosim_cli import main as cli
+
+    assert cli.main(["build", "--out", str(tmp_path)]) == 0
+    first = capsys.readouterr()
+    assert first.err == f"cosim: building the FMUs and the .ssp files into {tmp_path} (no build yet)\n"
+    assert cli.main(["build", "--out", str(tmp_path)]) == 0
+    second = capsys.readouterr()
+    assert second.err == "" and second.out == first.out  # the same files, listed
