@@ -8,8 +8,10 @@ model identifier and a hash of the code, ``_<identifier>_<hash>``, which the
 native layer imports by file location, and turns the absolute imports between
 them into relative ones: ``from plant_fmu import stepper`` in
 ``plant_fmu/fmus/stepper_table.py`` ships as ``from ...plant_fmu import stepper``.
-Two builds with different code therefore never share modules, and a second
-load of the same code reuses the first.
+The native layer computes the same hash from the files it finds at load and
+imports the package under that name: two builds with different code, or a copy
+edited after the build, therefore never share modules, and a second load of the
+same bytes reuses the first.
 """
 from __future__ import annotations
 
@@ -83,15 +85,16 @@ def package_members(identifier: str, script: str, model_package: str) -> Dict[st
     for folder, suffixes in folders.values():
         for name, data in _python_files(folder, suffixes):
             code[name] = relative_imports(data, name, folders) if name.endswith(".py") else data
+    code["__init__.py"] = (
+        f'"""The Python code of the FMU {identifier}, loaded by its native layer from the FMU\'s own resources.\n\n'
+        f'A private package (the name carries a hash of the code): nothing here is found through sys.path.\n"""\n'
+        f"from .fmu_runtime.instantiation import factory\n\n"
+        f"create = factory(__name__, {script!r}, {identifier!r})\n").encode()
+    # every file of the package, as the native layer hashes them again at load (fmi2_python.c's BOOTSTRAP)
     digest = hashlib.sha256()
     for name in sorted(code):
         digest.update(name.encode() + b"\0" + hashlib.sha256(code[name]).digest())
     package = f"_{identifier}_{digest.hexdigest()[:12]}"
-    init = (f'"""The Python code of the FMU {identifier}, loaded by its native layer from the FMU\'s own resources.\n\n'
-            f'A private package (the name carries a hash of the code): nothing here is found through sys.path.\n"""\n'
-            f"from .fmu_runtime.instantiation import factory\n\n"
-            f"create = factory(__name__, {script!r}, {identifier!r})\n").encode()
     members = {f"resources/{package}/{name}": data for name, data in code.items()}
-    members[f"resources/{package}/__init__.py"] = init
     members[PACKAGE_FILE] = package.encode() + b"\n"
     return members

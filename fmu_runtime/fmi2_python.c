@@ -23,7 +23,9 @@
  *  - Isolation.  The FMU's Python code is one private package under resources/, named in
  *    resources/python_package.txt from the model identifier and a hash of the code; it is
  *    imported by file location, never through sys.path, so no other FMU and no host package can
- *    take its names.  Loading the same package again (same name, so the same code) reuses it.
+ *    take its names.  Its module name is computed from the files' bytes at load (the folder's
+ *    name is the build's; a copy edited by hand runs as its own package): loading the same
+ *    bytes again reuses the package, other bytes never do.
  *  - FMI status semantics.  Every call is checked against the instance's state (the FMI 2.0
  *    co-simulation state machine) and its arguments (value references, types, causality and
  *    variability, finite Reals, the communication point) before Python is entered.  A refused
@@ -168,11 +170,28 @@ static struct {
         *get_fmu_state, *set_fmu_state, *state_to_bytes, *state_from_bytes, *name_attribute, *model;
 } names;
 
-/* Imports a private package by its file location, never through sys.path; a second load of
- * the same name (the name carries a hash of the code) reuses the package already imported. */
+/* Imports a private package by its file location, never through sys.path, under a name computed
+ * from its files' bytes: the model identifier of the folder's name and the first 12 hex digits of
+ * sha256 over every file (its path in the package, a NUL, the sha256 of its bytes; in path order;
+ * __pycache__ left out), as cosim_build/private_package.py names the folder.  A second load of the
+ * same bytes reuses the package; a copy whose files were edited after the build gets its own name,
+ * so it runs its own code and never the code another FMU loaded under the folder's name. */
 static const char BOOTSTRAP[] =
-    "def load_package(name, folder):\n"
-    "    import importlib.util, sys\n"
+    "def package_files(folder, prefix=''):\n"
+    "    import os\n"
+    "    with os.scandir(folder) as entries:\n"
+    "        for entry in entries:\n"
+    "            if not entry.is_dir():\n"
+    "                yield prefix + entry.name, entry.path\n"
+    "            elif entry.name != '__pycache__':\n"
+    "                yield from package_files(entry.path, prefix + entry.name + '/')\n"
+    "def load_package(folder_name, folder):\n"
+    "    import hashlib, importlib.util, sys\n"
+    "    digest = hashlib.sha256()\n"
+    "    for relative, path in sorted(package_files(folder)):\n"
+    "        with open(path, 'rb', buffering=0) as stream:\n"
+    "            digest.update(relative.encode() + b'\\0' + hashlib.sha256(stream.read()).digest())\n"
+    "    name = folder_name.rsplit('_', 1)[0] + '_' + digest.hexdigest()[:12]\n"
     "    module = sys.modules.get(name)\n"
     "    if module is None:\n"
     "        spec = importlib.util.spec_from_file_location(\n"

@@ -1,0 +1,110 @@
+"""Isolation by content: the private package an FMU imports is the code that FMU ships, whatever its folder is named.
+
+A copy of the Autocollimator whose model file was edited by hand and re-zipped
+(the package folder keeps the build's name, the modelDescription and the GUID
+are unchanged) must run its own code in a process that loaded the original
+first, and must not leave its code to an original loaded after it.
+"""
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+
+from test_c_host import CLEAN_ENVIRONMENT, HOSTS
+from test_standalone_fmus import _interpreter, _make_venv, _run_script
+
+MARKER = "        self.measurement = self.detector_signal * self.parameters.dynamic_range"
+OFFSET = 1e-3  # what the edited copy adds to every measurement
+
+
+def _edited_copy(original: Path, folder: Path) -> Path:
+    """The FMU re-zipped with its model file edited: the same members, names and modelDescription."""
+    folder.mkdir(parents=True, exist_ok=True)
+    edited = folder / original.name
+    with zipfile.ZipFile(original) as source, zipfile.ZipFile(edited, "w", zipfile.ZIP_DEFLATED) as target:
+        package = source.read("resources/python_package.txt").decode().strip()
+        model = f"resources/{package}/plant_fmu/autocollimator.py"
+        for member in source.infolist():
+            data = source.read(member)
+            if member.filename == model:
+                text = data.decode()
+                assert text.count(MARKER) == 1
+                data = text.replace(MARKER, MARKER.replace("= ", f"= {OFFSET!r} + ")).encode()
+            target.writestr(member, data)
+    return edited
+
+
+@pytest.fixture(scope="module")
+def edited(fmu_paths, tmp_path_factory):
+    return _edited_copy(fmu_paths["Autocollimator"], tmp_path_factory.mktemp("edited"))
+
+
+def test_an_unedited_fmu_is_imported_under_its_folders_name(fmu_paths, tmp_path):
+    """The builder and the native layer hash the same files the same way."""
+    from fmpy import simulate_fmu
+
+    folder = extract(str(fmu_paths["StepperTable"]), str(tmp_path / "unzipped"))
+    package = (Path(folder) / "resources" / "python_package.txt").read_text().strip()
+    simulate_fmu(folder, stop_time=0.1, step_size=0.05)
+    assert package in sys.modules
+    assert sys.modules[package].__file__ == str(Path(folder) / "resources" / package / "__init__.py")
+
+
+@pytest.fixture(scope="module")
+def plain_fmpy(tmp_path_factory):
+    """A fresh venv of the running CPython with only fmpy."""
+    return _make_venv(_interpreter(sys.version_info.minor), tmp_path_factory.mktemp("plain_fmpy") / "venv")
+
+
+IN_ONE_PROCESS = """
+    import json, sys
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    runs = [simulate_fmu(path, stop_time=2.0, step_size=0.05, output_interval=0.05,
+                         start_values={"attitude": 1e-5})["measurement"] for path in sys.argv[1:]]
+    print(json.dumps([float(np.max(run - runs[0])) for run in runs] + [float(np.min(run - runs[0])) for run in runs]))
+"""
+
+
+@pytest.mark.parametrize("first", ["original", "edited"])
+def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_plain_fmpy(plain_fmpy, fmu_paths, edited,
+                                                                                    first, tmp_path):
+    original = fmu_paths["Autocollimator"]
+    order = [original, edited, original] if first == "original" else [edited, original, edited]
+    completed = _run_script(plain_fmpy, IN_ONE_PROCESS, *order, cwd=tmp_path)
+    offsets = json.loads(completed.stdout.strip().splitlines()[-1])
+    sign = 1.0 if first == "original" else -1.0
+    # each run differs from the first by exactly the edit, everywhere, or not at all
+    assert offsets == pytest.approx([0.0, sign * OFFSET, 0.0] * 2, rel=1e-9, abs=1e-15)
+
+
+@pytest.fixture(scope="module")
+def sequence_host(tmp_path_factory):
+    program = tmp_path_factory.mktemp("sequence_host") / "fmi2_sequence"
+    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", f"-I{HOSTS.parent.parent / 'cosim_tools'}", "-o", str(program),
+                    str(HOSTS / "fmi2_sequence.c"), "-ldl", "-lm"], check=True)
+    return program
+
+
+@pytest.mark.parametrize("first", ["original", "edited"])
+def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_a_c_host(sequence_host, fmu_paths, edited,
+                                                                                  first, tmp_path):
+    folders = {name: Path(extract(str(path), str(tmp_path / name)))
+               for name, path in (("original", fmu_paths["Autocollimator"]), ("edited", edited))}
+    description = read_model_description(str(folders["original"]))
+    assert read_model_description(str(folders["edited"])).guid == description.guid
+    measurement = next(v.valueReference for v in description.modelVariables if v.name == "measurement")
+    order = ["original", "edited", "original"] if first == "original" else ["edited", "original", "edited"]
+    specs = [f"{folders[name]}:Autocollimator:{description.guid}" for name in order]
+    completed = subprocess.run([str(sequence_host), "20", "0.05", str(measurement), *specs], capture_output=True,
+                               text=True, env=CLEAN_ENVIRONMENT, timeout=120)
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    values = [float(line.split()[1]) for line in completed.stdout.splitlines()]
+    by_name = dict(zip(order, values))
+    assert len(values) == 3 and values[0] == values[2]
+    assert by_name["edited"] - by_name["original"] == pytest.approx(OFFSET, rel=1e-9)
