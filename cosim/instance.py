@@ -122,10 +122,11 @@ class Slave:
 
         Either the signal was deferred (:mod:`cosim.interruption`) or it raised
         KeyboardInterrupt inside the FMU's Python, which this project's native
-        layer logs as ``interrupted (KeyboardInterrupt)``.
+        layer logs as an error of the category ``logInterrupted``.
         """
         number = interruption.pending()
-        if number is None and self._model_message().endswith("interrupted (KeyboardInterrupt)"):
+        errors = [r for r in self._log if r.component == self.name and r.status == "ERROR"]
+        if number is None and errors and errors[-1].category == "logInterrupted":
             number = signal.SIGINT
         if number is not None:
             raise Interrupted(number) from None

@@ -1,12 +1,14 @@
-"""The FMUs' native layer (``fmu_runtime/fmi2_python.c``), compiled reproducibly at build time.
+"""The FMUs' native layer (``fmu_runtime/*.c``), compiled reproducibly at build time.
 
-The library is compiled rather than committed: one C file, built with fixed
-flags in a folder of fixed name, so the same source, compiler and interpreter
-give the same bytes (the linker's build id is a hash of the content).  It uses
+The library is compiled rather than committed: its FMI 2.0 front end
+(``fmi2_python.c``) and the shared core (``python_loader.c``, ``slave_bridge.c``
+and their headers), built with fixed flags in a folder of fixed name, so the
+same sources, compiler and interpreter give the same bytes (the linker's build
+id is a hash of the content).  It uses
 only Python's stable ABI and links no libpython, so one build runs under any
 CPython 3.9 or newer.  It records the building interpreter's minor version and
 library path only as the first and the last place to look for a Python in a
-host that has none (see the C file's header).
+host that has none (see ``python_loader.c``).
 """
 from __future__ import annotations
 
@@ -17,12 +19,17 @@ import sys
 import sysconfig
 import tempfile
 from pathlib import Path
+from typing import Tuple
 
 import fmu_runtime
 
-__all__ = ["COMPILER", "FLAGS", "SOURCE", "NativeBuildError", "native_library"]
+__all__ = ["COMPILER", "FLAGS", "SOURCE", "CORE", "NativeBuildError", "native_library", "sources"]
 
+#: the FMI 2.0 front end, which names the library
 SOURCE = Path(fmu_runtime.__file__).with_name("fmi2_python.c")
+#: the core every front end shares: the Python loader and the bridge to the slave, with their headers
+CORE = tuple(SOURCE.with_name(name) for name in ("python_loader.c", "slave_bridge.c", "python_abi.h",
+                                                 "slave_bridge.h"))
 COMPILER = "gcc"
 # no debug information, no paths, no timestamps: the output depends on the source and flags only
 FLAGS = ("-std=gnu11", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
@@ -43,17 +50,24 @@ def build_libpython() -> str:
     return ""
 
 
+def sources() -> Tuple[Tuple[str, bytes], ...]:
+    """Every file of the native layer, (name, bytes), the front end first."""
+    return tuple((path.name, path.read_bytes()) for path in (SOURCE, *CORE))
+
+
 @functools.lru_cache(maxsize=None)
-def _compile(source: bytes, libpython: str, minor: int) -> bytes:
+def _compile(files: Tuple[Tuple[str, bytes], ...], libpython: str, minor: int) -> bytes:
     compiler = shutil.which(COMPILER)
     if compiler is None:
         raise NativeBuildError(f"{SOURCE.name}: building the FMUs' linux64 binary needs a C compiler "
                                f"('{COMPILER}' is not on PATH; on Debian/Ubuntu: apt-get install gcc)")
     with tempfile.TemporaryDirectory(prefix="cosim_native_") as folder:
         # fixed file names, compiled from inside the folder: no temporary path reaches the output
-        Path(folder, SOURCE.name).write_bytes(source)
+        for name, data in files:
+            Path(folder, name).write_bytes(data)
         defines = [f'-DBUILD_LIBPYTHON="{libpython}"', f"-DBUILD_PYTHON_MINOR={minor}"]
-        command = [compiler, *FLAGS, *defines, SOURCE.name, "-o", "fmi2_python.so", *LIBRARIES]
+        units = [name for name, _ in files if name.endswith(".c")]
+        command = [compiler, *FLAGS, *defines, *units, "-o", "fmi2_python.so", *LIBRARIES]
         completed = subprocess.run(command, cwd=folder, capture_output=True, text=True)
         if completed.returncode != 0:
             message = (completed.stderr.strip().splitlines() or ["no message"])[0]
@@ -63,4 +77,4 @@ def _compile(source: bytes, libpython: str, minor: int) -> bytes:
 
 def native_library() -> bytes:
     """The compiled linux64 native layer (compiled once per process)."""
-    return _compile(SOURCE.read_bytes(), build_libpython(), sys.version_info.minor)
+    return _compile(sources(), build_libpython(), sys.version_info.minor)

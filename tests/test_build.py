@@ -93,3 +93,29 @@ def test_readme_variable_tables_are_generated_from_the_declarations_and_current(
     stale.write_text(text.replace("| `slew_speed` | parameter |", "| `slew_speed` | input |"), encoding="utf-8")
     assert variable_tables.main(["--check", "--readme", str(stale)]) == 1
     assert variable_tables.main(["--readme", str(stale)]) == 0 and stale.read_text(encoding="utf-8") == text
+
+def test_every_part_of_the_native_layer_compiles_against_the_limited_api_of_python_3_9():
+    """Each translation unit on its own, with Python.h's Py_LIMITED_API = 3.9 declarations checked against ours."""
+    import subprocess
+    import sysconfig
+
+    from cosim_build import native
+
+    units = [path for path in (native.SOURCE, *native.CORE) if path.suffix == ".c"]
+    assert [path.name for path in units] == ["fmi2_python.c", "python_loader.c", "slave_bridge.c"]
+    for unit in units:
+        completed = subprocess.run(["gcc", "-std=gnu11", "-fsyntax-only", "-Wall", "-Wextra", "-Werror",
+                                    "-Wno-deprecated-declarations", "-DCHECK_STABLE_ABI",
+                                    f"-I{sysconfig.get_paths()['include']}", str(unit)], capture_output=True, text=True)
+        assert completed.returncode == 0, f"{unit.name}: {completed.stderr}"
+
+
+def test_only_the_python_loader_and_the_bridge_call_python():
+    """The FMI 2.0 front end reaches Python only through the bridge, so an FMI 3.0 front end can share the core."""
+    import re
+
+    from cosim_build import native
+
+    assert "py." not in native.SOURCE.read_text()
+    for part in native.CORE:  # no FMI 2.0 type or function in the core (fmi2Status, fmi2Component, ...)
+        assert not re.findall(r"\bfmi2[A-Z]\w*", part.read_text()), part.name

@@ -526,7 +526,7 @@ def test_an_fmu_call_that_failed_because_of_the_signal_is_an_interruption(fmu_pa
 
     slave = _slave(fmu_paths["StepperTable"], tmp_path)
     slave.initialize(0.0, 10.0)
-    slave._log.append(LogRecord("unit", "ERROR", "logStatusError", "fmi2DoStep: interrupted (KeyboardInterrupt)"))
+    slave._log.append(LogRecord("unit", "ERROR", "logInterrupted", "fmi2DoStep: interrupted (KeyboardInterrupt)"))
     with pytest.raises(Interrupted) as raised:
         slave._failed_call("doStep", 3)  # the native layer's log: KeyboardInterrupt inside the FMU's Python
     assert raised.value.signal == signal.SIGINT and raised.value.exit_status == 130

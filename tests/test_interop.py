@@ -71,7 +71,7 @@ def test_each_fmu_runs_in_a_c_host_without_python_and_agrees_with_fmpy(c_host, f
 
 def test_native_layer_compiles_to_the_same_bytes():
     compile_without_cache = native._compile.__wrapped__
-    arguments = (native.SOURCE.read_bytes(), native.build_libpython(), sys.version_info.minor)
+    arguments = (native.sources(), native.build_libpython(), sys.version_info.minor)
     first, second = compile_without_cache(*arguments), compile_without_cache(*arguments)
     assert first == second and first.startswith(b"\x7fELF")
 
@@ -79,7 +79,7 @@ def test_native_layer_compiles_to_the_same_bytes():
 def test_a_build_without_a_c_compiler_stops_with_one_line(monkeypatch):
     monkeypatch.setattr(native, "COMPILER", "no-such-compiler")
     with pytest.raises(native.NativeBuildError, match="needs a C compiler") as error:
-        native._compile.__wrapped__(native.SOURCE.read_bytes(), native.build_libpython(), sys.version_info.minor)
+        native._compile.__wrapped__(native.sources(), native.build_libpython(), sys.version_info.minor)
     assert "\n" not in str(error.value)
 
 

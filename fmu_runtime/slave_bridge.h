@@ -1,0 +1,98 @@
+/*
+ * The bridge from an FMI front end to the Python slave (fmu_runtime/model_slave.py's protocol):
+ * the calls into the slave, the mapping of its exceptions to statuses and messages, and its log.
+ *
+ * It knows no FMI version: statuses, value types and the host's logger are its own (the FMI 2.0
+ * front end, fmi2_python.c, converts), and it keeps no state machine; the front end checks every
+ * call against its state table and its arguments before it reaches the bridge.  Every function
+ * takes and releases the GIL itself.
+ */
+#ifndef FMU_SLAVE_BRIDGE_H
+#define FMU_SLAVE_BRIDGE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "python_abi.h"
+
+/* the statuses FMI 2.0 and 3.0 share, numbered as both number them */
+typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
+
+/* kinds, causalities and variabilities as fmu_runtime.variables numbers them */
+enum Kind { REAL, INTEGER, BOOLEAN };
+extern const char *const KIND_NAMES[];
+enum Causality { PARAMETER, CALCULATED_PARAMETER, INPUT, OUTPUT, LOCAL, INDEPENDENT };
+extern const char *const CAUSALITY_NAMES[];
+enum Variability { CONSTANT, FIXED, TUNABLE, DISCRETE, CONTINUOUS };
+
+/* the log categories of the bridge's own messages; an interruption (KeyboardInterrupt inside the
+ * model) is an error of its own category, so that a host tells it from a failure by the code */
+#define CATEGORY_ERROR "logStatusError"
+#define CATEGORY_DISCARD "logStatusDiscard"
+#define CATEGORY_INTERRUPTED "logInterrupted"
+
+typedef struct {
+    PyObject *name; /* interned: the slave's attribute */
+    char text[128];
+    int kind, causality, variability;
+} Variable;
+
+/* the front end's way to its host's logger: the text is plain (no format) */
+typedef void (*HostLogger)(void *host, const char *instance_name, Status status, const char *category,
+                           const char *text);
+
+typedef struct {
+    char *name, *guid, *resources; /* resources: the folder */
+    HostLogger logger;             /* NULL: the host takes no messages */
+    void *host;
+    int logging_on;                /* else only warnings and errors reach the host */
+    PyObject *package, *slave, *log_queue;
+    Variable *variables; /* by value reference */
+    size_t count;
+} Bridge;
+
+/* a state of the slave (its get_fmu_state), opaque to the front end */
+typedef struct {
+    PyObject *python;
+    PyObject *bytes; /* its state_to_bytes, made once: hosts ask for the size, then for the bytes */
+} SlaveState;
+
+/* NULL once Python and the bridge's names are ready, else why not (one sentence) */
+const char *bridge_start(void);
+
+void bridge_log(const Bridge *bridge, Status status, const char *category, const char *text);
+/* logs the formatted reason as an error and returns STATUS_ERROR */
+Status bridge_refuse(const Bridge *bridge, const char *format, ...) __attribute__((format(printf, 2, 3)));
+
+/* import the FMU's private package from resources/ and create its slave (whose create() checks the GUID) */
+Status bridge_open(Bridge *bridge, const char *function);
+/* a new slave in place of the current one: exactly the start values */
+Status bridge_renew(Bridge *bridge, const char *function);
+/* release the slave and the package; the strings stay the front end's */
+void bridge_close(Bridge *bridge);
+
+Status bridge_setup_experiment(Bridge *bridge, const char *function, double start, int stop_defined, double stop,
+                               int tolerance_defined, double tolerance);
+Status bridge_enter_initialization(Bridge *bridge, const char *function);
+Status bridge_exit_initialization(Bridge *bridge, const char *function);
+Status bridge_do_step(Bridge *bridge, const char *function, double time, double step);
+Status bridge_terminate(Bridge *bridge, const char *function);
+
+/* values of checked value references: Real as double, Integer as int32_t, Boolean as int (0 or 1);
+ * while initializing, outputs are first refreshed from the values set so far */
+Status bridge_set(Bridge *bridge, const char *function, const unsigned vr[], size_t n, const void *values,
+                  int kind);
+Status bridge_get(Bridge *bridge, const char *function, const unsigned vr[], size_t n, void *values, int kind,
+                  int initializing);
+
+Status bridge_get_state(Bridge *bridge, const char *function, SlaveState *state); /* replaces what it held */
+Status bridge_set_state(Bridge *bridge, const char *function, const SlaveState *state);
+void bridge_free_state(SlaveState *state);
+Status bridge_state_size(Bridge *bridge, const char *function, SlaveState *state, size_t *size);
+Status bridge_state_write(Bridge *bridge, const char *function, SlaveState *state, char *buffer, size_t size);
+/* a state from the slave's bytes, checked by the slave; *has_time and *time: the time its model
+ * holds (the slave's state_time, if it has one; none before initialization) */
+Status bridge_state_read(Bridge *bridge, const char *function, const char *bytes, size_t size, SlaveState *state,
+                         int *has_time, double *time);
+
+#endif
