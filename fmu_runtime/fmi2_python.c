@@ -150,6 +150,12 @@ static Instance *entered(fmi2Component c, const char *function, unsigned allowed
     if (instance == NULL) \
         return fmi2Error
 
+/* two times equal to the round-off of a host's clock: 1e-9 relative to the larger of 1 s, |a| and `scale` */
+static int same_time(double a, double b, double scale)
+{
+    return fabs(a - b) <= 1e-9 * fmax(1.0, fmax(fabs(a), scale));
+}
+
 /* the mode after a call that leads from the current mode to `to`, or to FAILED if it failed */
 static fmi2Status moved(Instance *instance, Status status, int to)
 {
@@ -452,8 +458,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
     if (!(communicationStepSize > 0.0 && isfinite(communicationStepSize)))
         return REFUSE(instance, "fmi2DoStep: the step size %g is not positive and finite", communicationStepSize);
     /* the communication point must be where the last step ended (to round-off of the host's clock) */
-    double tolerance = 1e-9 * fmax(1.0, fmax(fabs(instance->time), communicationStepSize));
-    if (!(fabs(currentCommunicationPoint - instance->time) <= tolerance))
+    if (!same_time(instance->time, currentCommunicationPoint, communicationStepSize))
         return REFUSE(instance, "fmi2DoStep: the communication point %.17g s is not the instance's time %.17g s",
                       currentCommunicationPoint, instance->time);
     fmi2Status status = moved(instance, bridge_do_step(&instance->bridge, "fmi2DoStep", currentCommunicationPoint,
@@ -582,10 +587,11 @@ EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
     return fmi2OK;
 }
 
-/* serialized form: "FMUSTAT1" magic (8 bytes), mode (int32, little-endian as the host, in 8 bytes),
- * the time (double), then the slave's own bytes (its state_to_bytes, which names the FMU it belongs to) */
-#define SERIAL_MAGIC "FMUSTAT1"
-#define SERIAL_HEADER (8 + 8 + 8)
+/* serialized form: "FMUSTAT2" magic (8 bytes), the mode (int32) and the length of the slave's bytes
+ * (uint32), the time (double), all in the host's byte order, then the slave's own bytes (its
+ * state_to_bytes, which names the FMU it belongs to): the length tells a truncated state */
+#define SERIAL_MAGIC "FMUSTAT2"
+#define SERIAL_HEADER (8 + 4 + 4 + 8)
 
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
@@ -613,10 +619,13 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi
     if (size != SERIAL_HEADER + length)
         return REFUSE(instance, "fmi2SerializeFMUstate: the buffer holds %zu bytes, the state needs %zu", size,
                       SERIAL_HEADER + length);
+    if (length > UINT32_MAX)
+        return REFUSE(instance, "fmi2SerializeFMUstate: the state's %zu bytes do not fit its header", length);
     int32_t mode = saved->mode;
+    uint32_t slave_length = (uint32_t)length;
     memcpy(serializedState, SERIAL_MAGIC, 8);
-    memset(serializedState + 8, 0, 8);
     memcpy(serializedState + 8, &mode, sizeof mode);
+    memcpy(serializedState + 12, &slave_length, sizeof slave_length);
     memcpy(serializedState + 16, &saved->time, sizeof saved->time);
     return (fmi2Status)bridge_state_write(&instance->bridge, "fmi2SerializeFMUstate", &saved->slave,
                                           serializedState + SERIAL_HEADER, length);
@@ -628,14 +637,21 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serial
     ENTER(fmi2DeSerializeFMUstate);
     if (serializedState == NULL || state == NULL)
         return REFUSE(instance, "fmi2DeSerializeFMUstate: the bytes or the state pointer are NULL");
-    int32_t mode = -1;
-    double time = NAN;
-    if (size >= SERIAL_HEADER) {
-        memcpy(&mode, serializedState + 8, sizeof mode);
-        memcpy(&time, serializedState + 16, sizeof time);
-    }
-    if (size < SERIAL_HEADER || memcmp(serializedState, SERIAL_MAGIC, 8) != 0 || mode < INSTANTIATED ||
-        mode > TERMINATED || !isfinite(time))
+    if (size < 8 || memcmp(serializedState, SERIAL_MAGIC, 8) != 0)
+        return REFUSE(instance, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized state of this FMU", size);
+    if (size < SERIAL_HEADER)
+        return REFUSE(instance, "fmi2DeSerializeFMUstate: the state is truncated: %zu bytes, shorter than its header",
+                      size);
+    int32_t mode;
+    uint32_t length;
+    double time;
+    memcpy(&mode, serializedState + 8, sizeof mode);
+    memcpy(&length, serializedState + 12, sizeof length);
+    memcpy(&time, serializedState + 16, sizeof time);
+    if (size < SERIAL_HEADER + (size_t)length)
+        return REFUSE(instance, "fmi2DeSerializeFMUstate: the state is truncated: %zu of %zu bytes", size,
+                      SERIAL_HEADER + (size_t)length);
+    if (size > SERIAL_HEADER + (size_t)length || mode < INSTANTIATED || mode > TERMINATED || !isfinite(time))
         return REFUSE(instance, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized state of this FMU", size);
     SlaveState slave = {NULL, NULL};
     int has_time = 0;
@@ -644,6 +660,11 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serial
                                       size - SERIAL_HEADER, &slave, &has_time, &model_time);
     if (status >= STATUS_ERROR)
         return (fmi2Status)status;
+    if (has_time && !same_time(model_time, time, 0.0)) {
+        bridge_free_state(&slave);
+        return REFUSE(instance, "fmi2DeSerializeFMUstate: the state's time %.17g s is not its model's time %.17g s",
+                      time, model_time);
+    }
     State *restored = calloc(1, sizeof *restored);
     if (restored == NULL) {
         bridge_free_state(&slave);

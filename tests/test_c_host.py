@@ -5,6 +5,7 @@ C++ importers do, in an environment with no PYTHONHOME, PYTHONPATH or
 LD_LIBRARY_PATH; the native layer must find a CPython shared library itself.
 """
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -39,7 +40,14 @@ def _spec(folder: Path, identifier: str) -> str:
         "input": lambda v: v.causality == "input" and v.type == "Real",
         "parameter": lambda v: v.causality == "parameter" and v.variability == "fixed" and v.type == "Real",
         "output": lambda v: v.causality == "output" and v.type == "Real"}.items()}
-    return f"{folder}:{identifier}:{description.guid}:{first['input']}:{first['parameter']}:{first['output']}"
+    return (f"{folder}:{identifier}:{description.guid}:{first['input']}:{first['parameter']}:{first['output']}:"
+            f"{int(_tells_state_time(folder))}")
+
+
+def _tells_state_time(folder: Path) -> bool:
+    """Whether the FMU's slave tells the time its states' model holds (ModelSlave.state_time)."""
+    package = (folder / "resources" / "python_package.txt").read_text().strip()
+    return "def state_time(" in (folder / "resources" / package / "fmu_runtime" / "model_slave.py").read_text()
 
 
 @pytest.mark.parametrize("logging_on", [0, 1], ids=["loggingOn false", "loggingOn true"])
@@ -49,9 +57,36 @@ def test_misuse_state_cycles_and_all_fmus_in_one_c_process(hosts, unzipped, logg
                                text=True, env=CLEAN_ENVIRONMENT, timeout=300)
     assert completed.returncode == 0, completed.stdout + completed.stderr[-2000:]
     lines = completed.stdout.splitlines()
-    assert lines[-1] == "0 checks failed" and len(lines) == 1 + len(IDENTIFIERS) * 17
+    assert lines[-1] == "0 checks failed" and len(lines) == 1 + len(IDENTIFIERS) * 22
     # every refusal reached the host's logger, with logging off too: 9 per FMU (wrong GUID and 8 misuses)
     assert completed.stderr.count(" 3] ") >= len(IDENTIFIERS) * 9
+
+
+STATE_TIME = """
+
+    def state_time(self, state):  # the test's stand-in until the slave has its own
+        return None if state["model"] is None else state["model"]["time"]
+"""
+
+
+@pytest.mark.parametrize("logging_on", [0, 1], ids=["loggingOn false", "loggingOn true"])
+def test_a_state_whose_header_time_is_not_its_models_is_refused_in_a_c_host(hosts, unzipped, tmp_path, logging_on):
+    """On a copy of the vehicle whose slave tells its states' model time (its own state_time, or a stand-in)."""
+    folder = tmp_path / "vehicle"
+    shutil.copytree(unzipped["AirBearingVehicle"], folder)
+    if not _tells_state_time(folder):
+        package = (folder / "resources" / "python_package.txt").read_text().strip()
+        model_slave = folder / "resources" / package / "fmu_runtime" / "model_slave.py"
+        text = model_slave.read_text()
+        marker = "    def get_fmu_state(self) -> dict:"
+        assert text.count(marker) == 1
+        model_slave.write_text(text.replace(marker, STATE_TIME.strip("\n") + "\n\n" + marker))
+    assert _tells_state_time(folder)
+    completed = subprocess.run([str(hosts / "fmi2_scenarios"), str(logging_on), _spec(folder, "AirBearingVehicle")],
+                               capture_output=True, text=True, env=CLEAN_ENVIRONMENT, timeout=300)
+    assert completed.returncode == 0, completed.stdout + completed.stderr[-2000:]
+    assert "AirBearingVehicle a state whose time is not its model's ok" in completed.stdout.splitlines()
+    assert "is not its model's time 2" in completed.stderr
 
 
 def _outputs_in_c_host(hosts, folder: Path, identifier: str, environment) -> subprocess.CompletedProcess:

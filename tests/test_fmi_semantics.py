@@ -5,6 +5,8 @@ fmusim's default) and on; tests/test_c_host.py runs the same sequences from C.
 """
 import ctypes
 import math
+import struct
+import sys
 
 import pytest
 from fmpy import extract, read_model_description
@@ -190,3 +192,86 @@ def test_errors_reach_the_logger_with_logging_off_and_debug_messages_do_not(fmu_
     assert quiet.set_real("mass", -1.0) == OK and quiet.initialize() == ERROR
     assert [status for status, _ in quiet.log] == [ERROR]
     quiet.free()
+
+
+# recovery by state (FMI 2.0 lets a master recover from fmi2Error by restoring a state)
+
+HEADER = 24  # the native layer's serialized state: magic, mode and length, time; then the slave's bytes
+
+
+def _deserialize(instance, data: bytes):
+    state = ctypes.c_void_p()
+    buffer = (ctypes.c_char * max(len(data), 1)).from_buffer_copy(data or b"\0")
+    return instance.dll.fmi2DeSerializeFMUstate(instance.c, buffer, len(data), ctypes.byref(state)), state
+
+
+def _stepped(instance, start, count=5):
+    return [instance.step((start + k) * 0.05) == OK and instance.get_real("attitude") for k in range(count)]
+
+
+def test_after_an_error_from_a_model_check_a_good_earlier_state_brings_the_instance_back(vehicle, fmu_paths,
+                                                                                        tmp_path, logging_on):
+    fresh = Instance(fmu_paths["AirBearingVehicle"], tmp_path / "fresh", logging_on)
+    assert fresh.initialize() == OK and fresh.set_real("attach_point", 1e-4) == OK
+    expected = _stepped(fresh, 0, 20)
+    fresh.free()
+    assert vehicle.dll.fmi2SetupExperiment(vehicle.c, 0, 0.0, 0.0, 0, 0.0) == OK
+    assert vehicle.dll.fmi2EnterInitializationMode(vehicle.c) == OK
+    good = vehicle.fmu.getFMUstate()
+    assert vehicle.set_real("mass", -1.0) == OK
+    assert vehicle.dll.fmi2ExitInitializationMode(vehicle.c) == ERROR  # the model's check: the instance failed
+    assert vehicle.step(0.0) == ERROR
+    assert vehicle.dll.fmi2SetFMUstate(vehicle.c, good) == OK
+    assert vehicle.dll.fmi2ExitInitializationMode(vehicle.c) == OK and vehicle.set_real("attach_point", 1e-4) == OK
+    assert _stepped(vehicle, 0, 20) == expected and all(expected)  # as if the error had not happened
+
+
+def test_a_truncated_state_is_refused_with_its_reason_and_changes_nothing(vehicle):
+    assert vehicle.initialize() == OK and vehicle.set_real("attach_point", 1e-4) == OK
+    _stepped(vehicle, 0, 3)
+    saved = vehicle.fmu.getFMUstate()
+    serialized = bytes(vehicle.fmu.serializeFMUstate(saved))
+    for length in (len(serialized) - 1, HEADER + 10, HEADER, 12):
+        before = len(vehicle.errors())
+        status, state = _deserialize(vehicle, serialized[:length])
+        assert status == ERROR and state.value is None
+        assert len(vehicle.errors()) == before + 1 and "truncated" in vehicle.errors()[-1], vehicle.errors()[-1]
+    assert f"the state is truncated: {HEADER + 10} of {len(serialized)} bytes" in vehicle.errors()[1]
+    first = _stepped(vehicle, 3)
+    vehicle.fmu.setFMUstate(saved)
+    assert _stepped(vehicle, 3) == first and all(first)  # the refusals changed nothing
+
+
+def _time_shifted(serialized: bytes, shift: float) -> bytes:
+    (time,) = struct.unpack("<d", serialized[16:24])
+    return serialized[:16] + struct.pack("<d", time + shift) + serialized[24:]
+
+
+@pytest.fixture
+def telling_state_time(vehicle, monkeypatch):
+    """The vehicle's slave with ModelSlave.state_time: its own, or one that reads the model state's time."""
+    folder = vehicle.fmu.unzipDirectory
+    package = open(f"{folder}/resources/python_package.txt").read().strip()
+    slave_class = sys.modules[f"{package}.fmu_runtime.model_slave"].ModelSlave
+    if not hasattr(slave_class, "state_time"):
+        monkeypatch.setattr(slave_class, "state_time",
+                            lambda self, state: None if state["model"] is None else state["model"]["time"],
+                            raising=False)
+    return vehicle
+
+
+def test_a_state_whose_header_time_is_not_its_models_is_refused_and_changes_nothing(telling_state_time):
+    vehicle = telling_state_time
+    assert vehicle.initialize() == OK and vehicle.set_real("attach_point", 1e-4) == OK
+    _stepped(vehicle, 0, 3)
+    saved = vehicle.fmu.getFMUstate()
+    serialized = bytes(vehicle.fmu.serializeFMUstate(saved))
+    status, state = _deserialize(vehicle, _time_shifted(serialized, 0.05))
+    assert status == ERROR and state.value is None
+    assert vehicle.errors() == ["fmi2DeSerializeFMUstate: the state's time 0.20000000000000001 s is not "
+                                "its model's time 0.15000000000000002 s"]
+    status, state = _deserialize(vehicle, _time_shifted(serialized, 1e-12))  # round-off of the host's clock
+    assert status == OK and vehicle.dll.fmi2FreeFMUstate(vehicle.c, ctypes.byref(state)) == OK
+    first = _stepped(vehicle, 3)
+    vehicle.fmu.setFMUstate(saved)
+    assert _stepped(vehicle, 3) == first and all(first)

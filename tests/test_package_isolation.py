@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from test_c_host import CLEAN_ENVIRONMENT, HOSTS
+from test_c_host import CLEAN_ENVIRONMENT, hosts  # noqa: F401 (the C hosts, compiled once)
 from test_standalone_fmus import _interpreter, _make_venv, _run_script
 
 MARKER = "        self.measurement = self.detector_signal * self.parameters.dynamic_range"
@@ -83,28 +83,23 @@ def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_plain_f
     assert offsets == pytest.approx([0.0, sign * OFFSET, 0.0] * 2, rel=1e-9, abs=1e-15)
 
 
-@pytest.fixture(scope="module")
-def sequence_host(tmp_path_factory):
-    program = tmp_path_factory.mktemp("sequence_host") / "fmi2_sequence"
-    subprocess.run(["gcc", "-O1", "-Wall", "-Werror", f"-I{HOSTS.parent.parent / 'cosim_tools'}", "-o", str(program),
-                    str(HOSTS / "fmi2_sequence.c"), "-ldl", "-lm"], check=True)
-    return program
-
-
 @pytest.mark.parametrize("first", ["original", "edited"])
-def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_a_c_host(sequence_host, fmu_paths, edited,
-                                                                                  first, tmp_path):
+def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_a_c_host(hosts, fmu_paths, edited, first,
+                                                                                  tmp_path):
     folders = {name: Path(extract(str(path), str(tmp_path / name)))
                for name, path in (("original", fmu_paths["Autocollimator"]), ("edited", edited))}
     description = read_model_description(str(folders["original"]))
     assert read_model_description(str(folders["edited"])).guid == description.guid
     measurement = next(v.valueReference for v in description.modelVariables if v.name == "measurement")
     order = ["original", "edited", "original"] if first == "original" else ["edited", "original", "edited"]
-    specs = [f"{folders[name]}:Autocollimator:{description.guid}" for name in order]
-    completed = subprocess.run([str(sequence_host), "20", "0.05", str(measurement), *specs], capture_output=True,
-                               text=True, env=CLEAN_ENVIRONMENT, timeout=120)
+    # one process: each copy stays loaded and instantiated while the next one runs
+    completed = subprocess.run([str(hosts / "fmi2_host"), ",".join(str(folders[name]) for name in order),
+                                "Autocollimator", description.guid, "20", "0.05", str(measurement)],
+                               capture_output=True, text=True, env=CLEAN_ENVIRONMENT, timeout=120)
     assert completed.returncode == 0, completed.stderr[-2000:]
-    values = [float(line.split()[1]) for line in completed.stdout.splitlines()]
+    rows = completed.stdout.splitlines()
+    assert len(rows) == 3 * 20
+    values = [float(rows[20 * k + 19].split()[1]) for k in range(3)]  # each copy's last step
     by_name = dict(zip(order, values))
-    assert len(values) == 3 and values[0] == values[2]
+    assert values[0] == values[2]
     assert by_name["edited"] - by_name["original"] == pytest.approx(OFFSET, rel=1e-9)

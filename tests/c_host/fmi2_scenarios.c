@@ -2,7 +2,10 @@
  * An FMI 2.0 host in C that plays the outside tools' role: several different FMUs in one process,
  * the FMU's logging as the host chooses, misuse sequences, state save and restore cycles.
  *
- * usage: fmi2_scenarios LOGGING_ON SPEC...   with SPEC = FOLDER:IDENTIFIER:GUID:INPUT_VR:FIXED_PARAMETER_VR:OUTPUT_VR
+ * usage: fmi2_scenarios LOGGING_ON SPEC...
+ *        with SPEC = FOLDER:IDENTIFIER:GUID:INPUT_VR:FIXED_PARAMETER_VR:OUTPUT_VR:TIME_CHECKED
+ *        (TIME_CHECKED 1: the FMU's slave tells its states' model time, so a state whose header
+ *        time differs from it must be refused)
  *
  * Every FMU is loaded and instantiated before any is stepped, then each line printed is
  * "IDENTIFIER check ok|FAILED"; the exit status is 0 only if every check held.
@@ -37,6 +40,7 @@ typedef struct {
     const char *identifier, *guid;
     char resources[4096];
     unsigned input, parameter, output;
+    int time_checked;
     void *library;
     fmi2Component c;
     fmi2Component (*instantiate)(const char *, int, const char *, const char *, const fmi2CallbackFunctions *, int, int);
@@ -100,6 +104,7 @@ int main(int argc, char **argv)
         fmu->input = (unsigned)atoi(strtok(NULL, ":"));
         fmu->parameter = (unsigned)atoi(strtok(NULL, ":"));
         fmu->output = (unsigned)atoi(strtok(NULL, ":"));
+        fmu->time_checked = atoi(strtok(NULL, ":"));
         char path[4096];
         snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", folder, fmu->identifier);
         snprintf(fmu->resources, sizeof fmu->resources, "file://%s/resources", folder);
@@ -182,6 +187,33 @@ int main(int argc, char **argv)
             }
         }
         check(fmu, "100 restore cycles give the same outputs", held);
+        /* truncated, or its header's time is not its model's: refused and logged, nothing changed */
+        void *untouched = NULL;
+        int before = errors_logged;
+        refused(fmu, "a state cut by one byte", fmu->deserialize(fmu->c, bytes, size - 1, &untouched));
+        refused(fmu, "a state cut after its header", fmu->deserialize(fmu->c, bytes, 24 + 10, &untouched));
+        check(fmu, "truncated states are logged and give no state", errors_logged == before + 2 && untouched == NULL);
+        char *shifted = malloc(size);
+        memcpy(shifted, bytes, size);
+        double header_time;
+        memcpy(&header_time, shifted + 16, sizeof header_time);
+        header_time += 1.0;
+        memcpy(shifted + 16, &header_time, sizeof header_time);
+        fmi2Status status = fmu->deserialize(fmu->c, shifted, size, &untouched);
+        if (fmu->time_checked)
+            refused(fmu, "a state whose time is not its model's", status);
+        else
+            check(fmu, "without state_time a shifted header is taken as it is",
+                  status == OK && fmu->free_state(fmu->c, &untouched) == OK);
+        free(shifted);
+        void *good = NULL;
+        int goes_on = fmu->deserialize(fmu->c, bytes, size, &good) == OK && fmu->set_state(fmu->c, good) == OK;
+        for (int k = 0; k < 20; ++k) {
+            goes_on &= fmu->do_step(fmu->c, (40 + k) * 0.05, 0.05, 1) == OK;
+            goes_on &= output(fmu) == expected[k];
+        }
+        fmu->free_state(fmu->c, &good);
+        check(fmu, "after the refusals a good state restores the run bit for bit", goes_on);
         int malformed = 1;
         for (int attempt = 1; attempt <= 20; ++attempt) {
             void *restored = NULL;
