@@ -71,7 +71,7 @@ def test_each_fmu_runs_in_a_c_host_without_python_and_agrees_with_fmpy(c_host, f
 
 def test_native_layer_compiles_to_the_same_bytes():
     compile_without_cache = native._compile.__wrapped__
-    arguments = (native.SOURCE.read_bytes(), native.build_libpython(), sys.version_info.minor)
+    arguments = (native.sources(), native.build_libpython(), sys.version_info.minor)
     first, second = compile_without_cache(*arguments), compile_without_cache(*arguments)
     assert first == second and first.startswith(b"\x7fELF")
 
@@ -79,7 +79,7 @@ def test_native_layer_compiles_to_the_same_bytes():
 def test_a_build_without_a_c_compiler_stops_with_one_line(monkeypatch):
     monkeypatch.setattr(native, "COMPILER", "no-such-compiler")
     with pytest.raises(native.NativeBuildError, match="needs a C compiler") as error:
-        native._compile.__wrapped__(native.SOURCE.read_bytes(), native.build_libpython(), sys.version_info.minor)
+        native._compile.__wrapped__(native.sources(), native.build_libpython(), sys.version_info.minor)
     assert "\n" not in str(error.value)
 
 
@@ -231,7 +231,7 @@ def test_libcosim_applies_the_component_level_bindings(ssp_path, tmp_path):
     seed = (b'<ssv:Parameter name="seed"><ssv:Integer value="1"/>', b'<ssv:Parameter name="seed"><ssv:Integer value="7"/>')
     variant = _rezip(ssp_path, tmp_path / "seed7.ssp", {"resources/fine_pointing/sensor.ssv": seed})
     libcosim = run_libcosim(variant, stop_time=5.0, step_size=0.05)
-    seven = simulate(ssp_path, stop_time=5.0, algorithm="jacobi", overrides=["sensor.seed=7"]).data
+    seven = simulate(ssp_path, stop_time=5.0, algorithm="jacobi", parameters={"sensor.seed": 7}).data
     one = simulate(ssp_path, stop_time=5.0, algorithm="jacobi").data
     np.testing.assert_allclose(libcosim["sensor.measurement"], seven["sensor.measurement"], rtol=1e-12, atol=1e-18)
     assert not np.allclose(libcosim["sensor.measurement"], one["sensor.measurement"])
