@@ -193,8 +193,8 @@ def test_a_recorder_of_some_outputs_at_some_ticks_is_an_observer_between_compile
     original = compiled.CompiledLoop.run
     monkeypatch.setattr(compiled.CompiledLoop, "run", lambda self, a, b: calls.append(b - a) or original(self, a, b))
     fast, slow = _both(monkeypatch, ssp_path=ssp_path, stop_time=20.0, output_interval=0.5,
-                       output_variables=["vehicle.attitude", "sensor.in_range"],
-                       overrides=["vehicle.initial_rate=0.05"])
+                       outputs=["vehicle.attitude", "sensor.in_range"],
+                       parameters={"vehicle.initial_rate": 0.05})
     assert calls and max(calls) == 1
     assert _same(fast.data, slow.data) and len(fast.data) == 41
     assert fast.data.dtype.names == ("time", "vehicle.attitude", "sensor.in_range")
