@@ -17,6 +17,7 @@ import os
 import sys
 import zipfile
 from dataclasses import dataclass
+from decimal import Decimal
 from pathlib import Path
 from typing import Callable, Iterable, Optional, Tuple
 from xml.etree import ElementTree as ET
@@ -30,7 +31,7 @@ from .native import native_library
 from .private_package import package_members
 
 __all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "STAMP", "build_all", "build_fmu", "build_ssp", "cache_key",
-           "default_output", "is_current", "kite_ssp_path", "slave_class", "write_zip"]
+           "default_output", "is_current", "kite_ssp_path", "slave_class", "with_omsimulator_annotation", "write_zip"]
 
 _HERE = Path(__file__).resolve().parent
 #: The source checkout this package runs from (an editable install), or None for an installed wheel.
@@ -42,6 +43,8 @@ SSP_NAME = "tethered_pointing.ssp"
 KITE_FOLDER = "kite_orbit"
 KITE_SSP_NAME = "kite_orbit.ssp"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+#: the namespace of OMSimulator's own SSD annotations (type org.openmodelica), as OMSimulator writes it
+OMS_NAMESPACE = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 GENERATION_TOOL = f"{TOOL} {__version__}"
 
 
@@ -121,7 +124,7 @@ def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: P
 
     A subfolder that holds a SystemStructure.ssd of its own is another system and is left out.
     """
-    ssd = (ssp_dir / "SystemStructure.ssd").read_bytes()
+    ssd = with_omsimulator_annotation((ssp_dir / "SystemStructure.ssd").read_bytes())
     files = {"SystemStructure.ssd": ssd}
     # parameter sets, and in subfolders the component-level bindings of the SSD
     for path in sorted(ssp_dir.glob("*.ssv")) + sorted(ssp_dir.glob("*/*.ssv")):
@@ -134,6 +137,45 @@ def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: P
     destination = Path(destination) if destination else ssp_dir / SSP_NAME
     write_zip(destination, files)
     return destination
+
+
+def with_omsimulator_annotation(ssd: bytes) -> bytes:
+    """The SSD with OMSimulator's annotation of its fixed-step master appended to the system.
+
+    OMSimulator (3.0) takes a system's type only from its own annotation
+    (``oms:SimulationInformation``); without one it cannot add the system and
+    aborts.  The annotation names its fixed-step (Jacobi) master ``oms-ma``
+    with the default experiment's step, which the source SSD states once, as
+    the ``baseStepSize`` of OSP's annotation of its DefaultExperiment;
+    OMSimulator reads the stop time from the DefaultExperiment itself.  SSP
+    allows vendor annotations beside each other.  ``stepSize`` and
+    ``relativeTolerance`` (required by OMSimulator's schema, unused by a
+    fixed-step master) are ``xs:decimal`` there, so they are written without
+    an exponent.
+    """
+    root = ET.fromstring(ssd)
+    closing = b"</ssd:System>"
+    (system,) = [element for element in root if element.tag.endswith("}System")]
+    # the system's Annotations element comes last in it, once
+    if ssd.count(closing) != 1 or any(element.tag.endswith("}Annotations") for element in system):
+        raise ValueError(f"SystemStructure.ssd: OMSimulator's annotation goes at the end of the system, which must "
+                         f"be the only one (one {closing.decode()}) and carry no ssd:Annotations of its own")
+    steps = [element.get("baseStepSize") for element in root.iter() if element.tag.endswith("}FixedStepAlgorithm")]
+    if len(steps) != 1 or steps[0] is None:
+        raise ValueError("SystemStructure.ssd: the DefaultExperiment must give its step once, as an OSP "
+                         "FixedStepAlgorithm baseStepSize")
+    annotation = (
+        "  <ssd:Annotations>\n"
+        '      <ssc:Annotation type="org.openmodelica">\n'
+        f'        <oms:Annotations xmlns:oms="{OMS_NAMESPACE}">\n'
+        "          <oms:SimulationInformation>\n"
+        f'            <oms:FixedStepMaster description="oms-ma" stepSize="{Decimal(steps[0]):f}" '
+        'relativeTolerance="0.0001"/>\n'
+        "          </oms:SimulationInformation>\n"
+        "        </oms:Annotations>\n"
+        "      </ssc:Annotation>\n"
+        "    </ssd:Annotations>\n  ")
+    return ssd.replace(closing, annotation.encode() + closing)
 
 
 def kite_ssp_path(ssp_path: Path) -> Path:

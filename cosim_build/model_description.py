@@ -22,6 +22,25 @@ def _format_start(variable: Variable) -> str:
     return repr(float(variable.start))
 
 
+def _initial_dependencies(cls, variable: Variable, indices: dict) -> dict:
+    """An initial unknown's ``index`` and ``dependencies``: every parameter and the inputs it is computed from.
+
+    The knowns of initialization mode are the inputs and the variables with
+    ``initial="exact"`` (here: the parameters).  The model is made from all
+    parameters, so every initial unknown lists them all (a superset is what a
+    host may always assume), and the inputs its ``initial_inputs`` names
+    (``None``: every input).
+    """
+    inputs = [v.name for v in cls.VARIABLES if v.causality == "input"]
+    read = inputs if variable.initial_inputs is None else variable.initial_inputs
+    unknown = sorted(set(read) - set(inputs))
+    if unknown:
+        raise ValueError(f"{cls.__name__}.{variable.name}: initial_inputs names {', '.join(unknown)}, "
+                         f"not an input of {cls.__name__}")
+    knowns = [v for v in cls.VARIABLES if v.initial == "exact" or v.name in read]
+    return {"index": str(indices[variable.name]), "dependencies": " ".join(str(indices[v.name]) for v in knowns)}
+
+
 def model_description(cls, guid: str, generation_tool: str) -> bytes:
     """The modelDescription.xml of a ModelSlave class."""
     variables = cls.VARIABLES
@@ -99,6 +118,6 @@ def model_description(cls, guid: str, generation_tool: str) -> bytes:
     if initial_unknowns:
         element = ET.SubElement(structure, "InitialUnknowns")
         for variable in initial_unknowns:
-            ET.SubElement(element, "Unknown", {"index": str(indices[variable.name])})
+            ET.SubElement(element, "Unknown", _initial_dependencies(cls, variable, indices))
     ET.indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"

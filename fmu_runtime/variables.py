@@ -11,7 +11,7 @@ and the variables the slave serves cannot drift apart.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Tuple
 
 from .units import DISPLAY_UNIT
 
@@ -30,6 +30,10 @@ class Variable:
 
     ``kind`` is ``"Real"``, ``"Integer"`` or ``"Boolean"``; ``unit`` is a key of
     :data:`fmu_runtime.units.UNITS` or ``None`` for a dimensionless value.
+    ``initial_inputs`` names the inputs an output or calculated parameter is
+    computed from in initialization mode (its ``InitialUnknowns``
+    dependencies besides the parameters); ``None`` (the default) is every
+    input.
     """
 
     name: str
@@ -42,6 +46,7 @@ class Variable:
     initial: Optional[str] = None
     min: Optional[float] = None
     max: Optional[float] = None
+    initial_inputs: Optional[Tuple[str, ...]] = None
 
     def __post_init__(self):
         if self.kind not in KINDS or self.causality not in CAUSALITIES or self.variability not in VARIABILITIES:
@@ -60,23 +65,27 @@ def parameter(name, start, unit, description, kind="Real", min=None, max=None, v
 
 def calculated_parameter(name, unit, description):
     """A Real computed from the parameters during initialization."""
-    return Variable(name, "Real", "calculatedParameter", "fixed", description, None, unit, "calculated")
+    return Variable(name, "Real", "calculatedParameter", "fixed", description, None, unit, "calculated",
+                    initial_inputs=())
 
 
 def real_input(name, start, unit, description):
     return Variable(name, "Real", "input", "continuous", description, start, unit)
 
 
-def real_output(name, unit, description, variability="continuous"):
-    return Variable(name, "Real", "output", variability, description, None, unit, "calculated")
+def real_output(name, unit, description, variability="continuous", initial_inputs=None):
+    return Variable(name, "Real", "output", variability, description, None, unit, "calculated",
+                    initial_inputs=initial_inputs)
 
 
-def boolean_output(name, description):
-    return Variable(name, "Boolean", "output", "discrete", description, None, None, "calculated")
+def boolean_output(name, description, initial_inputs=None):
+    return Variable(name, "Boolean", "output", "discrete", description, None, None, "calculated",
+                    initial_inputs=initial_inputs)
 
 
-def integer_output(name, description):
-    return Variable(name, "Integer", "output", "discrete", description, None, None, "calculated")
+def integer_output(name, description, initial_inputs=None):
+    return Variable(name, "Integer", "output", "discrete", description, None, None, "calculated",
+                    initial_inputs=initial_inputs)
 
 
 def native_table(variables) -> tuple:

@@ -29,6 +29,47 @@ def test_parameter_sets_are_valid_against_the_ssv_xsd(path):
     assert schema.validate(etree.parse(str(path))), schema.error_log
 
 
+@pytest.mark.parametrize("edit, message", [
+    (lambda text: text.replace(' baseStepSize="0.05"', ""), "must give its step once"),
+    (lambda text: text.replace("</ssd:Connections>", "</ssd:Connections><ssd:Annotations/>"),
+     "carry no ssd:Annotations of its own"),
+], ids=["no step", "annotations already"])
+def test_the_builder_refuses_an_ssd_it_cannot_annotate_for_omsimulator(edit, message):
+    text = (build.SSP_DIR / "SystemStructure.ssd").read_text()
+    with pytest.raises(ValueError, match=message):
+        build.with_omsimulator_annotation(edit(text).encode())
+
+
+def _packed_members(ssp_path, system, folder):
+    """The SSD and the .ssv files of one built system (with what the builder adds), extracted into ``folder``."""
+    path = ssp_path if system == "laboratory" else build.kite_ssp_path(ssp_path)
+    with zipfile.ZipFile(path) as archive:
+        names = [n for n in archive.namelist() if n.endswith((".ssd", ".ssv"))]
+        archive.extractall(folder, names)
+    return [folder / name for name in sorted(names)]
+
+
+@pytest.mark.parametrize("system", ["laboratory", "kite"])
+def test_the_built_ssd_and_parameter_sets_are_valid_against_the_ssp_1_0_xsd(ssp_path, system, tmp_path):
+    members = _packed_members(ssp_path, system, tmp_path)
+    assert [p.name for p in members if p.suffix == ".ssd"] == ["SystemStructure.ssd"]
+    assert len(members) > 5
+    for path in members:
+        schema = _schema("SystemStructureDescription.xsd" if path.suffix == ".ssd"
+                         else "SystemStructureParameterValues.xsd")
+        assert schema.validate(etree.parse(str(path))), (path.name, schema.error_log)
+
+
+@pytest.mark.parametrize("system", ["laboratory", "kite"])
+def test_the_built_ssd_and_parameter_sets_pass_pyssp_standards_compliance_check(ssp_path, system, tmp_path):
+    pyssp = pytest.importorskip("pyssp_standard.ssd", reason="pyssp-standard is not installed")
+    from pyssp_standard.ssv import SSV
+
+    for path in _packed_members(ssp_path, system, tmp_path):
+        with (pyssp.SSD if path.suffix == ".ssd" else SSV)(path) as document:
+            document.__check_compliance__()  # raises xmlschema's XMLSchemaValidationError
+
+
 def test_reader_sees_components_connections_and_experiment(ssp_path):
     structure = ssp.load(ssp_path)
     try:

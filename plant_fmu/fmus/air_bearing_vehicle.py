@@ -33,8 +33,10 @@ class AirBearingVehicle(ModelSlave):
         parameter("initial_rate", _defaults.initial_rate, "rad/s", "Attitude rate at the start [rad/s]"),
         parameter("max_step", _defaults.max_step, "s", "Largest internal RK4 step [s]"),
         real_input("attach_point", 0.0, "m", "Attach point r with respect to the assumed mass center [m]"),
-        real_output("attitude", "rad", "Attitude q with respect to the nominal tether direction [rad]"),
-        real_output("rate", "rad/s", "Attitude rate dq/dt [rad/s]"),
+        # attitude and rate start at their parameters; the other outputs follow the equilibrium the model places
+        # around the attach point at initialization
+        real_output("attitude", "rad", "Attitude q with respect to the nominal tether direction [rad]", initial_inputs=()),
+        real_output("rate", "rad/s", "Attitude rate dq/dt [rad/s]", initial_inputs=()),
         real_output("tension", "N", "Tether tension [N]"),
         real_output("torque", "N.m", "Torque of the tether force about the mass center [N.m]"),
         real_output("x", "m", "Displacement of the mass center along the tether from equilibrium [m]"),

@@ -18,11 +18,13 @@ class StepperTable(ModelSlave):
         parameter("time_constant", _defaults.time_constant, "s", "Time constant tau of the lag model [s]"),
         parameter("initial_position", _defaults.initial_position, "m", "Attach point at the start [m]"),
         real_input("command", 0.0, "m", "Commanded attach point r_d, held over the step [m]"),
-        real_output("position", "m", "Attach point r with respect to the assumed mass center [m]"),
-        real_output("velocity", "m/s", "Average table velocity over the last step [m/s]"),
-        real_output("target", "m", "Commanded position after clipping and quantization [m]"),
-        boolean_output("saturated", "The command was beyond the travel limit"),
-        boolean_output("moving", "The table has not reached its target"),
+        # initial_inputs=(): make_model builds the table from its parameters alone, so no output reads the command
+        # before the first step
+        real_output("position", "m", "Attach point r with respect to the assumed mass center [m]", initial_inputs=()),
+        real_output("velocity", "m/s", "Average table velocity over the last step [m/s]", initial_inputs=()),
+        real_output("target", "m", "Commanded position after clipping and quantization [m]", initial_inputs=()),
+        boolean_output("saturated", "The command was beyond the travel limit", initial_inputs=()),
+        boolean_output("moving", "The table has not reached its target", initial_inputs=()),
     )
     INPUTS = ("command",)
 
