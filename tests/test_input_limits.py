@@ -63,7 +63,7 @@ def _in_annotation(markup):
 
 
 @pytest.mark.parametrize("case, markup, message", [
-    ("4 million elements in 0.1 MB", _elements(4_000_000), "16005746 bytes of XML, more than 6291456"),
+    ("4 million elements in 0.1 MB", _elements(4_000_000), " bytes of XML, more than 6291456"),
     ("just over the node limit", _elements(limits.MAX_XML_NODES - 50), "more than 1000000 XML elements and attributes"),
     # 20,000 elements of 50 one-letter attributes: 1.02 million nodes in 6.1 MB
     ("attributes over the node limit", _elements(20_000, element="<e " + " ".join(

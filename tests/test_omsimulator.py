@@ -48,8 +48,8 @@ def _initial_values(path, folder, value):
     """The initial unknowns of one FMU in initialization mode, with its one input set to ``value`` first."""
     description = read_model_description(str(path))
     (input_variable,) = [v for v in description.modelVariables if v.causality == "input"]
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=folder, modelIdentifier=description.coSimulation.modelIdentifier,
-                      instanceName="probe")
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="probe")
     slave.instantiate()
     try:
         slave.setupExperiment(startTime=0.0)
