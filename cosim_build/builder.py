@@ -194,7 +194,9 @@ def cache_key() -> str:
 
     roots = [Path(importlib.import_module(name).__file__).parent
              for name in ("fmu_runtime", *sorted({s.model_package for s in FMU_SOURCES}))]
-    roots += [Path(pythonfmu.__file__).parent, SSP_DIR]
+    # the builder itself and the GUID's definition make the bytes as much as the sources do
+    roots += [Path(pythonfmu.__file__).parent, SSP_DIR, _HERE]
+    digest.update(Path(importlib.import_module("cosim.content_guid").__file__).read_bytes())
     for root in roots:
         for path in sorted(root.rglob("*")):
             if path.is_file() and path.suffix in (".py", ".c", ".h", ".md", ".ssd", ".ssv"):
@@ -258,17 +260,15 @@ def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], Non
     Returns (fmu paths, the laboratory's ssp path); :func:`kite_ssp_path` gives the other.
 
     Without ``out``: :func:`default_output`. A build that :func:`is_current`
-    is returned as it is (the same sources give the same bytes); otherwise
-    ``announce``, if given, is called with one line saying why it builds.
+    is returned as it is (the same sources give the same bytes); otherwise,
+    once built, ``announce`` (if given) is called with one line saying why.
     """
     out = Path(out) if out is not None else default_output()
     current = _current_build(out)
     if current is not None:
         return current
     stamp_path = out / "fmus" / STAMP
-    if announce is not None:
-        announce(f"building the FMUs and the .ssp files into {out} "
-                 f"({'their sources changed since the last build' if stamp_path.exists() else 'no build yet'})")
+    why = "their sources changed since the last build" if stamp_path.exists() else "no build yet"
     stamp_path.unlink(missing_ok=True)  # a build killed midway is never taken for current
     fmus = [build_fmu(source, out / "fmus") for source in FMU_SOURCES]
     # the two systems share the StepperTable, Autocollimator and PointingController files
@@ -278,4 +278,6 @@ def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], Non
     written = stamp_path.with_name(f"{STAMP}.{os.getpid()}.tmp")
     written.write_text(json.dumps(stamp, indent=1), encoding="utf-8")
     written.replace(stamp_path)
+    if announce is not None:  # after the build: a build that fails says only why it failed
+        announce(f"built the FMUs and the .ssp files into {out} ({why})")
     return fmus, ssp
