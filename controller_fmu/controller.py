@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Dict, List
 
 from .design import ControllerDesign, Gains, design
-from fmu_runtime.errors import InputError, require_finite_input
+from fmu_runtime.errors import InputError, require_finite_input, require_finite_result
 
 _STATE_FLOATS = ("integral", "command", "attach_point_state", "attitude_prior", "innovation")
 
@@ -85,36 +85,57 @@ class PointingController:
         """``ĉ = -d̂``, m: estimated actual mass center relative to the assumed one."""
         return 0.0 - self._estimate[2]  # not -d̂: an unestimated offset reads +0.0, not -0.0
 
-    def sample(self, measurement: float) -> float:
-        """Take measurement ``y_n`` (rad) and return the command ``u_n`` (m).
+    def sample(self, measurement: float, count: int = 1) -> float:
+        """Take ``count`` samples ``n, n+1, …`` on the held measurement ``y`` (rad); return the last command (m).
+
+        Each sample is steps 1–5 above with ``y_n = y``.  The samples are
+        computed into locals and committed together: a step whose result would
+        be NaN or infinite (an overflow on an extreme measurement) raises and
+        leaves the controller as it was.  Checking the last sample's values is
+        enough, since the samples use only ``+``, ``-`` and ``*``, which never
+        turn a NaN or an infinity back into a finite number, and every value of
+        a sample feeds the next.
 
         Raises
         ------
         InputError
-            If ``measurement`` is not a finite real number.
+            If ``measurement`` is not a finite real number, or ``count`` not a positive integer.
+        ResultError
+            If a result (named as the FMU's output) would not be finite.
         """
         y = require_finite_input("measurement", measurement, "rad")
-        gains = self.gains
-        if self.sample_count == 0:
-            prior = [y, 0.0, 0.0]
-        else:
-            previous_attach_point, previous_command = self.attach_point_state, self.command
-            prior = [
-                sum(phi * x for phi, x in zip(row, self._estimate))
-                + phi_r * previous_attach_point + gamma * previous_command
-                for row, phi_r, gamma in zip(gains.prediction_transition, gains.prediction_attach_point,
-                                             gains.prediction_command)
-            ]
-        self.attitude_prior = prior[0]
-        self.innovation = y - prior[0]
-        self._estimate = [x + gain * self.innovation for x, gain in zip(prior, gains.L)]
-        self.integral += self.params.sample_period * y
-        self.attach_point_state = self.command
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise InputError(f"count must be a positive integer, got {count!r}")
+        gains, period = self.gains, self.params.sample_period
+        (p_qq, p_qr, p_qd), (p_rq, p_rr, p_rd), (p_dq, p_dr, p_dd) = gains.prediction_transition
+        phi_q, phi_r, phi_d = gains.prediction_attach_point
+        gamma_q, gamma_r, gamma_d = gains.prediction_command
+        l_q, l_r, l_d = gains.L
         k_attitude, k_rate, k_integral, k_attach_point = gains.K
-        self.command = -(k_attitude * self._estimate[0] + k_rate * self._estimate[1]
-                         + k_integral * self.integral + k_attach_point * self.attach_point_state)
-        self.sample_count += 1
-        return self.command
+        q, rate, d = self._estimate
+        integral, command, attach_point, samples = self.integral, self.command, self.attach_point_state, self.sample_count
+        for _ in range(count):
+            if samples == 0:
+                prior_q, prior_rate, prior_d = y, 0.0, 0.0
+            else:  # Φ_ee x̂ + φ_er r + γ_e u, each row summed left to right from 0.0 (the bits of every CPython)
+                prior_q = 0.0 + p_qq * q + p_qr * rate + p_qd * d + phi_q * attach_point + gamma_q * command
+                prior_rate = 0.0 + p_rq * q + p_rr * rate + p_rd * d + phi_r * attach_point + gamma_r * command
+                prior_d = 0.0 + p_dq * q + p_dr * rate + p_dd * d + phi_d * attach_point + gamma_d * command
+            innovation = y - prior_q
+            q, rate, d = prior_q + l_q * innovation, prior_rate + l_r * innovation, prior_d + l_d * innovation
+            integral = integral + period * y
+            attach_point = command
+            command = -(k_attitude * q + k_rate * rate + k_integral * integral + k_attach_point * attach_point)
+            samples += 1
+        for name, value, unit in (("command", command, "m"), ("attitude_prior", prior_q, "rad"),
+                                  ("attitude_estimate", q, "rad"), ("rate_estimate", rate, "rad/s"),
+                                  ("cm_estimate", 0.0 - d, "m"), ("innovation", innovation, "rad"),
+                                  ("integral", integral, "rad.s")):
+            require_finite_result(name, value, unit)
+        self._estimate = [q, rate, d]
+        self.attitude_prior, self.innovation, self.integral = prior_q, innovation, integral
+        self.attach_point_state, self.command, self.sample_count = attach_point, command, samples
+        return command
 
     def get_state(self) -> Dict[str, object]:
         """The complete dynamic state, JSON-serializable; :meth:`set_state` restores it exactly.

@@ -1,27 +1,43 @@
-"""The pointing controller on a sample clock, for hosts that step it more finely.
-
-The controller samples every ``T`` seconds whatever the communication step of
-the host, as long as ``T`` is a whole multiple of it: a step that starts on a
-sample instant takes the measurement set for that instant and computes the
-command, which is then held until the next sample.
-"""
+"""The pointing controller on a sample clock, under any communication step of the host."""
 from __future__ import annotations
 
 import math
 
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign
-from fmu_runtime.errors import InputError, ParameterError
+from fmu_runtime.errors import InputError
+
+__all__ = ["OUTPUTS", "MAX_SAMPLES_PER_STEP", "SampledController"]
 
 # relative tolerance for "this time is a sample instant" (host times are n*h in floating point)
 _CLOCK_TOLERANCE = 1e-9
+
+#: A step over more sample instants is refused: a million samples take seconds, and a step of, say,
+#: 1e300 s would never end.
+MAX_SAMPLES_PER_STEP = 1_000_000
 
 OUTPUTS = ("command", "attitude_prior", "attitude_estimate", "rate_estimate",
            "cm_estimate", "innovation", "integral")
 
 
 class SampledController:
-    """Run a :class:`PointingController` on the sample instants ``n*T``.
+    """Run a :class:`PointingController` on the sample instants ``nT``, whatever the communication step.
+
+    The stepping rule: ``step(t, h, y)`` takes sample ``n`` for every instant
+    ``nT`` with
+
+    .. math:: t - \\epsilon \\le nT < t + h - \\epsilon, \\qquad \\epsilon = 10^{-9} T,
+
+    that was not taken before, in order, each on the input ``y`` the host
+    holds over the step (co-simulation's zero-order hold); the outputs at
+    ``t + h`` are those of the last of them, and stay those of an earlier
+    sample when there is none in the step.  A step that starts on ``nT``
+    therefore takes sample ``n`` on the input set for ``nT``, and the sample
+    at ``t + h`` is left to the next step, which gets the input for that
+    instant.  ``ε`` absorbs the rounding of host times ``k h``: with a step
+    that divides ``T`` this is exactly one sample per ``T/h`` steps, at the
+    step starting on ``nT``; a longer step runs ``⌈(t + h - ε)/T⌉ - ⌈(t - ε)/T⌉``
+    samples on the one held input.
 
     Parameters
     ----------
@@ -34,6 +50,8 @@ class SampledController:
         The outputs of the last sample (zero before the first one).
     K1..K4, L1..L3 : float
         The feedback and current-estimator gains of the design.
+    last_sample : int or None
+        ``n`` of the last sample taken (None before the first).
     """
 
     def __init__(self, parameters: ControllerDesign):
@@ -42,28 +60,37 @@ class SampledController:
         self.controller = PointingController(parameters)
         self.K1, self.K2, self.K3, self.K4 = self.controller.gains.K
         self.L1, self.L2, self.L3 = self.controller.gains.L
-        self.last_sample = -1
+        self.last_sample = None
         for name in OUTPUTS:
             setattr(self, name, 0.0)
 
     def step(self, time: float, step_size: float, measurement: float) -> None:
-        """Advance from ``time`` to ``time + step_size``, sampling at ``n*T``."""
-        # checked at every step, not only at samples: a NaN between samples is a fault upstream
-        # that must be reported where it appears
+        """Advance from ``time`` to ``time + step_size``: the samples of the stepping rule above, on ``measurement``.
+
+        Raises
+        ------
+        InputError
+            If ``measurement`` is not finite (checked at every step, not only at samples: a NaN between
+            samples is a fault upstream, reported where it appears), or the step passes over more than
+            :data:`MAX_SAMPLES_PER_STEP` sample instants.
+        ResultError
+            If a result would not be finite; nothing is changed then.
+        """
         if not math.isfinite(measurement):
             raise InputError(f"measurement must be finite, got {measurement!r} rad at t = {time!r} s")
         period = self.parameters.sample_period
         tolerance = _CLOCK_TOLERANCE * period
-        index = round(time / period)
-        on_sample = abs(time - index * period) <= tolerance
-        next_sample = index + 1 if (on_sample or index * period < time) else index
-        if time + step_size > next_sample * period + tolerance:
-            raise ParameterError(
-                f"the communication step {step_size!r} s from t = {time!r} s passes over the sample instant "
-                f"{next_sample * period!r} s: sample_period {period!r} s must be a whole multiple of the step")
-        if on_sample and index != self.last_sample:
-            self.controller.sample(measurement)
-            self.last_sample = index
+        first = math.ceil((time - tolerance) / period)
+        if self.last_sample is not None:
+            first = max(first, self.last_sample + 1)
+        end = math.ceil((time + step_size - tolerance) / period)
+        if end - first > MAX_SAMPLES_PER_STEP:
+            raise InputError(f"the communication step {step_size!r} s from t = {time!r} s passes over "
+                             f"{end - first} sample instants of sample_period {period!r} s, more than "
+                             f"{MAX_SAMPLES_PER_STEP} in one step")
+        if end > first:
+            self.controller.sample(measurement, end - first)
+            self.last_sample = end - 1
             for name in OUTPUTS:
                 setattr(self, name, getattr(self.controller, name))
 

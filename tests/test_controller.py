@@ -1,6 +1,7 @@
 """Runtime controller of controller_fmu.controller: closed loop, estimator, state."""
 import json
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ import scipy.linalg
 
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign, design
+from controller_fmu.sampled import OUTPUTS, SampledController
 from fmu_runtime.errors import InputError
 from fmu_runtime.units import ARCSEC
 
@@ -181,4 +183,71 @@ def test_set_state_rejects_a_corrupt_state_and_changes_nothing(corrupt, match):
     corrupt(state)
     with pytest.raises(InputError, match=match):
         controller.set_state(state)
+    assert controller.get_state() == before
+
+
+# --- the sample clock under any communication step (controller_fmu.sampled) ---
+
+def _held_measurement(time):
+    """The measurement a host sets at ``time`` and holds over its step, rad."""
+    return 1e-5 * math.sin(0.3 * time) + 2e-6 * math.cos(1.7 * time)
+
+
+def _stepped(step, stop, design=ControllerDesign(), measurement=_held_measurement):
+    """The outputs after each step ``k h -> (k+1) h`` (host times ``k * h``), the input held at ``k h``."""
+    controller = SampledController(design)
+    rows = []
+    for k in range(round(stop / step)):
+        controller.step(k * step, step, measurement(k * step))
+        rows.append([getattr(controller, name) for name in OUTPUTS])
+    return np.array(rows)
+
+
+def test_stepped_at_one_second_equals_stepped_at_half_a_second_on_the_same_held_input_bit_for_bit():
+    def held_over_one_second(time):
+        return _held_measurement(math.floor(time))
+
+    coarse = _stepped(1.0, 60.0)
+    fine = _stepped(0.5, 60.0, measurement=held_over_one_second)
+    assert coarse.tobytes() == fine[1::2].tobytes()  # t = 1, 2, ..., 60 s
+    assert np.count_nonzero(np.diff(coarse[:, 0]))  # the command moves
+
+
+@pytest.mark.parametrize("design", [ControllerDesign(), ControllerDesign(sample_period=0.25, time_constant=0.0)],
+                         ids=["T=0.5 s", "T=0.25 s, no lag"])
+@pytest.mark.parametrize("step", [0.3, 0.7, 2.5, 0.05])
+def test_any_step_runs_every_sample_instant_inside_it_on_the_held_input(design, step):
+    """The reference takes the samples one by one: sample n at nT on the input of the step [k h, (k+1) h) holding
+    nT, decided in exact decimal arithmetic (the host means k * 0.3, not its rounding); the outputs after a step
+    are those of its last sample."""
+    period, exact_step = Fraction(repr(design.sample_period)), Fraction(repr(step))
+    stop = 30.0
+    reference, rows, n = PointingController(design), [], 0
+    for k in range(round(stop / step)):
+        end = (k + 1) * exact_step
+        while n * period < end:
+            reference.sample(_held_measurement(k * step))
+            n += 1
+        rows.append([getattr(reference, name) for name in OUTPUTS])
+    assert _stepped(step, stop, design).tobytes() == np.array(rows).tobytes()
+
+
+def test_a_step_over_many_samples_is_one_call_and_a_step_inside_a_period_takes_none():
+    controller = SampledController(ControllerDesign())
+    controller.step(0.0, 0.2, 1e-5)
+    assert controller.controller.sample_count == 1 and controller.last_sample == 0
+    controller.step(0.2, 0.2, 1e-5)  # [0.2, 0.4): no sample instant
+    assert controller.controller.sample_count == 1
+    controller.step(0.4, 10.0, 1e-5)  # 0.5, 1.0, ..., 10.0
+    assert controller.controller.sample_count == 21 and controller.last_sample == 20
+
+
+def test_a_step_over_more_than_a_million_sample_instants_is_refused_and_changes_nothing():
+    controller = SampledController(ControllerDesign())
+    controller.step(0.0, 0.5, 1e-5)
+    before = controller.get_state()
+    with pytest.raises(InputError, match=r"passes over 2000000 sample instants .* more than 1000000"):
+        controller.step(0.5, 1e6, 1e-5)
+    with pytest.raises(InputError, match="sample instants"):
+        controller.step(0.5, 1e300, 1e-5)
     assert controller.get_state() == before

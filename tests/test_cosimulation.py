@@ -134,9 +134,11 @@ def test_bad_parameters_are_refused_with_one_clear_line(ssp_path, override, mess
     assert "\n" not in str(error.value)
 
 
-def test_sample_period_must_be_a_multiple_of_the_step(ssp_path):
-    with pytest.raises(CosimError, match="controller: doStep failed .*whole multiple"):
-        simulate(ssp_path, stop_time=3.0, step_size=0.3)
+def test_a_step_that_does_not_divide_the_sample_period_runs_and_the_controller_samples_inside_it(ssp_path):
+    data = simulate(ssp_path, stop_time=3.0, step_size=0.3).data
+    # the integral e_n = T (y_0 + ... + y_n) moves at the end of each step [0.3 k, 0.3 k + 0.3) holding a sample instant 0.5 n
+    moved = data["time"][1:][np.diff(data["controller.integral"]) != 0]
+    assert moved.tolist() == pytest.approx([0.3, 0.6, 1.2, 1.8, 2.1, 2.7])  # not 0.9, 1.5, 2.4, 3.0
 
 
 def test_stop_time_must_be_a_whole_number_of_steps(ssp_path):

@@ -259,7 +259,6 @@ PARAMETER_CASES = [
     ("sensor.noise_rms=-1e-6", "noise_rms must be non-negative"),
     ("sensor.dynamic_range=0", "dynamic_range must be positive"),
     ("controller.sample_period=0", "sample_period"),
-    ("controller.sample_period=0.52", "sample_period 0.52 s must be a whole multiple of the step"),
 ]
 
 
@@ -401,8 +400,8 @@ def test_a_finished_run_replaces_its_output_atomically(ssp_path, tmp_path, monke
 def test_a_failed_run_keeps_its_partial_file_and_the_previous_output(ssp_path, tmp_path):
     final = tmp_path / "run.csv"
     final.write_text("old results\n")
-    with pytest.raises(CosimError, match="passes over the sample instant"):
-        simulate(ssp_path, stop_time=2, output=final, overrides=["controller.sample_period=0.52"])
+    with pytest.raises(CosimError, match="vehicle: doStep failed"):
+        simulate(ssp_path, stop_time=2, output=final, overrides=["vehicle.max_step=1e-9"])
     assert final.read_text() == "old results\n"
     assert len(read_csv(partial_path(final))) >= 1
 

@@ -37,7 +37,7 @@ def test_runs_on_reset_instances_are_fresh_runs_bit_for_bit(ssp_path):
 def test_a_failed_run_is_the_fresh_error_and_the_next_run_is_fresh(ssp_path):
     with Session(ssp_path) as session:
         session.simulate(stop_time=5.0, overrides=["sensor.seed=9"])
-        for bad, message in ((["controller.sample_period=0.52"], "controller: doStep failed at t = 0.5 s"),
+        for bad, message in ((["vehicle.max_step=1e-9"], "vehicle: doStep failed at t = 0.0 s"),
                              (["vehicle.mass=-1"], "mass must be positive"),
                              (["vehicle.colour=1"], "vehicle has no variable 'colour'")):
             with pytest.raises(CosimError) as fresh:

@@ -13,7 +13,7 @@ class PointingController(ModelSlave):
 
     _defaults = ControllerDesign()
     VARIABLES = (
-        parameter("sample_period", _defaults.sample_period, "s", "Sample period T; a whole multiple of the communication step [s]"),
+        parameter("sample_period", _defaults.sample_period, "s", "Sample period T; the controller samples at every nT inside a communication step, on the held input [s]"),
         parameter("tension_over_inertia", _defaults.tension_over_inertia, "1/(m.s2)", "F0/I of the design model, Eq. (1) [1/(m.s2)]"),
         parameter("time_constant", _defaults.time_constant, "s", "Actuator lag tau of the design model, Eq. (2); 0 ignores it [s]"),
         parameter("weight_attitude", _defaults.weight_attitude, None, "State weight on q in the continuous cost [rad^-2]"),
