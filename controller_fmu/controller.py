@@ -6,12 +6,26 @@ per sample period ``T``.  The equations are in ``README.md`` and
 """
 from __future__ import annotations
 
+import math
 from typing import Dict, List
 
 from .design import ControllerDesign, Gains, design
 from fmu_runtime.errors import InputError, require_finite_input, require_finite_result
 
+__all__ = ["MEASUREMENT_BOUND", "PointingController", "require_measurement"]
+
 _STATE_FLOATS = ("integral", "command", "attach_point_state", "attitude_prior", "innovation")
+
+#: The measurement is an attitude angle, rad: ``|y| <= π`` (the FMU declares it as the input's min and max).
+MEASUREMENT_BOUND = math.pi
+
+
+def require_measurement(value) -> float:
+    """Return the measurement ``value`` as a float; raise InputError unless finite and within ±:data:`MEASUREMENT_BOUND`."""
+    y = require_finite_input("measurement", value, "rad")
+    if not -MEASUREMENT_BOUND <= y <= MEASUREMENT_BOUND:
+        raise InputError(f"measurement must be an attitude angle within [-pi, pi] rad, got {y!r} rad")
+    return y
 
 
 class PointingController:
@@ -99,11 +113,11 @@ class PointingController:
         Raises
         ------
         InputError
-            If ``measurement`` is not a finite real number, or ``count`` not a positive integer.
+            If ``measurement`` is not a real number within ±π rad, or ``count`` not a positive integer.
         ResultError
             If a result (named as the FMU's output) would not be finite.
         """
-        y = require_finite_input("measurement", measurement, "rad")
+        y = require_measurement(measurement)
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise InputError(f"count must be a positive integer, got {count!r}")
         gains, period = self.gains, self.params.sample_period

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from controller_fmu.controller import PointingController
+from controller_fmu.controller import PointingController, require_measurement
 from controller_fmu.design import ControllerDesign
 from fmu_runtime.errors import InputError
 
@@ -70,14 +70,13 @@ class SampledController:
         Raises
         ------
         InputError
-            If ``measurement`` is not finite (checked at every step, not only at samples: a NaN between
-            samples is a fault upstream, reported where it appears), or the step passes over more than
+            If ``measurement`` is not finite or not within ±π rad (checked at every step, not only at samples:
+            a NaN between samples is a fault upstream, reported where it appears), or the step passes over more than
             :data:`MAX_SAMPLES_PER_STEP` sample instants.
         ResultError
             If a result would not be finite; nothing is changed then.
         """
-        if not math.isfinite(measurement):
-            raise InputError(f"measurement must be finite, got {measurement!r} rad at t = {time!r} s")
+        require_measurement(measurement)
         period = self.parameters.sample_period
         tolerance = _CLOCK_TOLERANCE * period
         first = math.ceil((time - tolerance) / period)

@@ -10,7 +10,7 @@ import scipy.linalg
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign, design
 from controller_fmu.sampled import OUTPUTS, SampledController
-from fmu_runtime.errors import InputError
+from fmu_runtime.errors import InputError, ResultError
 from fmu_runtime.units import ARCSEC
 
 INITIAL_ATTITUDE = 80.0 * ARCSEC
@@ -250,4 +250,27 @@ def test_a_step_over_more_than_a_million_sample_instants_is_refused_and_changes_
         controller.step(0.5, 1e6, 1e-5)
     with pytest.raises(InputError, match="sample instants"):
         controller.step(0.5, 1e300, 1e-5)
+    assert controller.get_state() == before
+
+
+@pytest.mark.parametrize("count", [1, 3])
+def test_samples_that_would_overflow_raise_result_error_and_change_nothing(count):
+    controller = PointingController(ControllerDesign())
+    controller.sample(1e-4)
+    state = controller.get_state()
+    state["estimate"] = [1e308, 1e308, 0.0]  # finite, so a valid state
+    controller.set_state(state)
+    # one sample: -inf; three: the overflow goes on to inf - inf = nan, still caught at the end
+    with pytest.raises(ResultError, match=r"^command would be (-inf|nan) m: "):
+        controller.sample(1e-5, count)
+    assert controller.get_state() == state
+
+
+@pytest.mark.parametrize("outside", [4.0, -math.pi - 1e-15, 1e200, -1e308])
+def test_a_measurement_outside_the_attitude_range_is_refused_and_changes_nothing(outside):
+    controller = SampledController(ControllerDesign())
+    controller.step(0.0, 0.5, 1e-4)
+    before = controller.get_state()
+    with pytest.raises(InputError, match=r"^measurement must be an attitude angle within \[-pi, pi\] rad, got "):
+        controller.step(0.5, 0.5, outside)
     assert controller.get_state() == before

@@ -1,6 +1,7 @@
 """FMU script of the PointingController: LQR with integral action and a Kalman mass-center estimator."""
 from fmu_runtime.model_slave import ModelSlave
-from fmu_runtime.variables import calculated_parameter, parameter, real_input, real_output
+from fmu_runtime.variables import Variable, calculated_parameter, parameter, real_output
+from controller_fmu.controller import MEASUREMENT_BOUND
 from controller_fmu.design import ControllerDesign
 from controller_fmu.sampled import SampledController
 
@@ -30,7 +31,8 @@ class PointingController(ModelSlave):
         parameter("attach_point_model", _defaults.attach_point_model, None,
                   "Regulator's model of the attach point, Eq. (2): 0 the lag state (the printed roots), "
                   "1 lagging within the sample and reset to the command at the next", kind="Integer", min=0, max=1),
-        real_input("measurement", 0.0, "rad", "Measured attitude y [rad]"),
+        Variable("measurement", "Real", "input", "continuous", "Measured attitude y, an angle within [-pi, pi] [rad]",
+                 0.0, "rad", min=-MEASUREMENT_BOUND, max=MEASUREMENT_BOUND),
         real_output("command", "m", "Commanded attach point r_d [m]", "discrete"),
         real_output("attitude_prior", "rad", "Attitude estimate before the measurement, q_bar(n) [rad]", "discrete"),
         real_output("attitude_estimate", "rad", "Attitude estimate after the measurement [rad]", "discrete"),
