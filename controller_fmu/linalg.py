@@ -11,6 +11,11 @@ the two indices in the sparsity graph of the argument) comes out *exactly*
 zero.  The design relies on that: a state the process noise cannot reach gets
 an exactly zero row in the discrete noise covariance, and the Kalman gain on it
 is exactly zero (the paper's "oblivious filter").
+
+Every sum is :func:`dot` or :func:`total`, a plain left fold: the built-in
+``sum`` of floats is compensated from CPython 3.12 on and a left fold before,
+so a design through ``sum`` would give other gains, in the last bits, under
+another interpreter.
 """
 from __future__ import annotations
 
@@ -20,6 +25,10 @@ from typing import List, Sequence
 
 from fmu_runtime.errors import InputError
 
+__all__ = ["Matrix", "total", "dot", "zeros", "identity", "column", "diagonal", "shape", "transpose", "matmul", "add",
+           "subtract", "scale", "symmetric_part", "max_abs", "norm_1", "block", "submatrix", "solve", "expm",
+           "exp_and_gramian", "eigenvalues"]
+
 Matrix = List[List[float]]
 
 _EPSILON = 2.0 ** -52
@@ -28,6 +37,22 @@ _EPSILON = 2.0 ** -52
 # within about 20 terms.
 _TAYLOR_NORM_LIMIT = 0.5
 _TAYLOR_MAX_TERMS = 40
+
+
+def total(values) -> float:
+    """``((0.0 + v_1) + v_2) + …``, left to right: the bits of CPython 3.9–3.11's ``sum``, on every CPython."""
+    result = 0.0
+    for value in values:
+        result += value
+    return result
+
+
+def dot(xs, ys) -> float:
+    """``Σ x_i y_i`` as :func:`total` sums it: left to right from 0.0, the same bits on every CPython."""
+    result = 0.0
+    for x, y in zip(xs, ys):
+        result += x * y
+    return result
 
 
 def zeros(rows: int, cols: int) -> Matrix:
@@ -64,7 +89,7 @@ def transpose(a: Matrix) -> Matrix:
 def matmul(a: Matrix, b: Matrix) -> Matrix:
     """The product ``a b``."""
     b_columns = list(zip(*b))
-    return [[sum(x * y for x, y in zip(row, col)) for col in b_columns] for row in a]
+    return [[dot(row, col) for col in b_columns] for row in a]
 
 
 def add(a: Matrix, b: Matrix) -> Matrix:
@@ -95,7 +120,7 @@ def max_abs(a: Matrix) -> float:
 
 def norm_1(a: Matrix) -> float:
     """The 1-norm (largest absolute column sum) of ``a``."""
-    return max(sum(abs(x) for x in col) for col in zip(*a))
+    return max(total(abs(x) for x in col) for col in zip(*a))
 
 
 def block(blocks: Sequence[Sequence[Matrix]]) -> Matrix:
@@ -142,7 +167,7 @@ def solve(a: Matrix, b: Matrix) -> Matrix:
     for k in range(n - 1, -1, -1):
         row = lu[k]
         for j in range(len(x[k])):
-            x[k][j] = (x[k][j] - sum(row[i] * x[i][j] for i in range(k + 1, n))) / row[k]
+            x[k][j] = (x[k][j] - dot(row[k + 1:n], (x[i][j] for i in range(k + 1, n)))) / row[k]
     return x
 
 
@@ -263,24 +288,34 @@ def _hessenberg(a: Matrix) -> Matrix:
     h = [list(map(float, row)) for row in a]
     for k in range(n - 2):
         x = [h[i][k] for i in range(k + 1, n)]
-        length = math.sqrt(sum(v * v for v in x))
+        length = math.sqrt(dot(x, x))
         if length == 0.0:
             continue
         v = list(x)
         v[0] += math.copysign(length, x[0])
-        v_norm_squared = sum(t * t for t in v)
+        v_norm_squared = dot(v, v)
         # h <- (I - 2 v vᵀ / vᵀv) h (I - 2 v vᵀ / vᵀv) on rows/columns k+1..n-1.
         for j in range(n):
-            projection = 2.0 * sum(v[i] * h[k + 1 + i][j] for i in range(len(v))) / v_norm_squared
+            projection = 2.0 * dot(v, (h[k + 1 + i][j] for i in range(len(v)))) / v_norm_squared
             for i in range(len(v)):
                 h[k + 1 + i][j] -= projection * v[i]
         for row in h:
-            projection = 2.0 * sum(v[i] * row[k + 1 + i] for i in range(len(v))) / v_norm_squared
+            projection = 2.0 * dot(v, row[k + 1:k + 1 + len(v)]) / v_norm_squared
             for i in range(len(v)):
                 row[k + 1 + i] -= projection * v[i]
         for i in range(k + 2, n):
             h[i][k] = 0.0
     return h
+
+
+def _hypot(x: float, y: float) -> float:
+    """``sqrt(x² + y²)`` for ``x, y >= 0``, scaled by the larger against overflow; IEEE operations only, since
+    ``math.hypot`` changed its algorithm in CPython 3.10."""
+    larger, smaller = (x, y) if x >= y else (y, x)
+    if larger == 0.0:
+        return 0.0
+    ratio = smaller / larger
+    return larger * math.sqrt(1.0 + ratio * ratio)
 
 
 def _wilkinson_shift(a: complex, b: complex, c: complex, d: complex) -> complex:
@@ -302,7 +337,7 @@ def _shifted_qr_step(h: List[List[complex]], low: int, high: int, shift: complex
     rotations = []
     for i in range(low, high):
         x, y = h[i][i], h[i + 1][i]
-        radius = math.hypot(abs(x), abs(y))
+        radius = _hypot(abs(x), abs(y))
         c, s = (x / radius, y / radius) if radius > 0.0 else (1.0, 0.0)
         for j in range(i, high + 1):
             upper, lower = h[i][j], h[i + 1][j]

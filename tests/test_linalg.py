@@ -181,3 +181,30 @@ def test_eigenvalues_match_numpy_on_random_matrices():
 ], ids=["cyclic-permutation", "rotation", "triangular", "scalar"])
 def test_eigenvalues_special_cases(matrix, expected):
     np.testing.assert_allclose(matched(la.eigenvalues(matrix), expected), expected, atol=1e-13)
+
+
+def test_total_and_dot_are_the_left_fold_of_cpython_3_11s_sum_not_3_12s_compensated_one():
+    # ((0.0 + 1e16) + 1.0) - 1e16 = 0.0 in doubles; a compensated sum (CPython 3.12's sum(), math.fsum) gives 1.0
+    assert la.total([1e16, 1.0, -1e16]) == 0.0
+    assert la.dot([1e16, 1.0, -1e16], [1.0, 1.0, 1.0]) == 0.0
+    assert math.fsum([1e16, 1.0, -1e16]) == 1.0
+    # the fold starts from +0.0, as sum() does: a sum of negative zeros is +0.0
+    assert math.copysign(1.0, la.total([-0.0, -0.0])) == 1.0
+    assert la.dot([], []) == 0.0 and la.total(iter([0.1, 0.2, 0.3])) == (0.1 + 0.2) + 0.3
+
+
+def test_no_builtin_sum_or_math_hypot_in_the_controller_package():
+    """Both give other bits under other CPythons (sum() of floats is compensated from 3.12, hypot changed in 3.10)."""
+    import ast
+    from pathlib import Path
+
+    import controller_fmu
+
+    calls = []
+    for path in Path(controller_fmu.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call):
+                name = ast.unparse(node.func)
+                if name in ("sum", "math.hypot", "math.dist", "math.prod", "math.sumprod", "statistics.mean"):
+                    calls.append(f"{path.name}:{node.lineno} {name}")
+    assert calls == []

@@ -128,6 +128,7 @@ def master_attitude(ssp_path):
     return hashlib.sha256(np.ascontiguousarray(data["vehicle.attitude"]).tobytes()).hexdigest()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("minor", MINORS, ids=[f"3.{m}" for m in MINORS])
 def test_a_plain_fmpy_script_runs_all_four_fmus_and_the_closed_loop_bit_for_bit(
         fmpy_pythons, built, ssp_path, master_attitude, tmp_path, minor):
@@ -141,6 +142,116 @@ def test_a_plain_fmpy_script_runs_all_four_fmus_and_the_closed_loop_bit_for_bit(
     assert report["restored_equal"]
     # the same bytes as the master (Gauss-Seidel, in this process, on the build interpreter)
     assert report["attitude_sha256"] == master_attitude
+
+
+EVERY_OUTPUT = """
+    import json, math, os, runpy, sys, tempfile
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    fmus, example, *ssps = sys.argv[1:]
+    STEP, STEPS, LOOP_STOP = 0.05, 400, 50.0  # one time grid t_k = k * STEP, the same under every fmpy
+    IDENTIFIERS = %r
+
+
+    def getter(fmu, variable):
+        get = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Boolean": fmu.getBoolean}[variable.type]
+        return lambda: get([variable.valueReference])[0]
+
+
+    def text(value):
+        return value.hex() if isinstance(value, float) else repr(value)
+
+
+    def recorded(description):
+        return [v for v in description.modelVariables if v.causality in ("output", "calculatedParameter")]
+
+
+    report = {}
+    for name in IDENTIFIERS:
+        path = os.path.join(fmus, name + ".fmu")
+        description = read_model_description(path)
+        fmu = FMU2Slave(guid=description.guid, modelIdentifier=description.coSimulation.modelIdentifier,
+                        unzipDirectory=extract(path, tempfile.mkdtemp()), instanceName=name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        inputs = [v.valueReference for v in description.modelVariables if v.causality == "input"]
+        columns = {v.name: getter(fmu, v) for v in recorded(description)}
+        rows = {column: [] for column in columns}
+        for k in range(STEPS + 1):
+            for column, get in columns.items():
+                rows[column].append(text(get()))
+            if k < STEPS:
+                t = k * STEP
+                fmu.setReal(inputs, [1e-5 * (1.0 + math.sin(0.7 * t + i)) for i in range(len(inputs))])
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=STEP)
+        fmu.terminate()
+        fmu.freeInstance()
+        report[name] = rows
+    closed_loop = runpy.run_path(example)["ClosedLoop"]
+    for ssp in ssps:
+        loop = closed_loop(ssp, LOOP_STOP)
+        columns = {}
+        for component, fmu in loop.fmus.items():
+            description = read_model_description(os.path.join(fmu.unzipDirectory, "modelDescription.xml"))
+            columns.update({f"{component}.{v.name}": getter(fmu, v) for v in recorded(description)})
+        rows = {column: [] for column in columns}
+        for k in range(round(LOOP_STOP / STEP) + 1):
+            for column, get in columns.items():
+                rows[column].append(text(get()))
+            if k < round(LOOP_STOP / STEP):
+                loop.step(k)
+        loop.close()
+        report[os.path.basename(ssp)] = rows
+    print(json.dumps(report))
+""" % (IDENTIFIERS,)
+
+#: (CPython minor, run, column) that differ from the other CPythons for a reason outside controller_fmu, and why
+KNOWN_DIFFERENCES = {
+    (9, "kite_orbit.ssp", "vehicle.stretch"):
+        "plant_fmu/orbital.py takes math.hypot, whose algorithm changed in CPython 3.10 (issue 21, item 5)",
+}
+
+
+@pytest.mark.slow
+def test_every_output_of_every_fmu_alone_and_in_both_closed_loops_has_the_same_bits_on_every_cpython(
+        fmpy_pythons, built, ssp_path, tmp_path):
+    """Each FMU alone on one input signal and the laboratory's and KITE's closed loops (examples/fmpy_closed_loop.py),
+    every output and calculated parameter at every point of one time grid, through fmpy's low-level API."""
+    from cosim_build.builder import kite_ssp_path
+
+    arguments = (Path(built[0][0]).parent, EXAMPLE, ssp_path, kite_ssp_path(ssp_path))
+
+    def report(minor):
+        folder = tmp_path / f"3.{minor}"
+        folder.mkdir()
+        completed = _run_script(fmpy_pythons[minor], EVERY_OUTPUT, *arguments, cwd=folder)
+        return json.loads(completed.stdout.strip().splitlines()[-1])
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        reports = dict(zip(fmpy_pythons, pool.map(report, fmpy_pythons)))
+    reference_minor = sys.version_info.minor
+    reference = reports[reference_minor]
+    assert set(reference) == set(IDENTIFIERS) | {ssp_path.name, kite_ssp_path(ssp_path).name}
+    assert sum(len(columns) for columns in reference.values()) > 100
+    differences = {}
+    for minor, runs in reports.items():
+        assert runs.keys() == reference.keys() and all(runs[run].keys() == reference[run].keys() for run in runs)
+        for run, columns in reference.items():
+            for column, values in columns.items():
+                count = sum(a != b for a, b in zip(values, runs[run][column]))
+                if count:
+                    differences[minor, run, column] = f"{count} of {len(values)} points"
+    unexplained = {key: value for key, value in differences.items() if key not in KNOWN_DIFFERENCES}
+    assert not unexplained, f"differ from CPython 3.{reference_minor}: {unexplained}"
+    gone = [key for key in KNOWN_DIFFERENCES if key[0] in reports and key not in differences]
+    assert not gone, f"no longer differ, remove them from KNOWN_DIFFERENCES: {gone}"
+    if differences:
+        pytest.xfail("; ".join(f"3.{minor} {run} {column} ({differences[minor, run, column]}): {reason}"
+                               for (minor, run, column), reason in KNOWN_DIFFERENCES.items()
+                               if (minor, run, column) in differences))
 
 
 def test_a_host_with_its_own_modules_of_the_same_names_changes_nothing(fmpy_pythons, built, ssp_path,
