@@ -104,7 +104,7 @@ class PointingController:
 
         Each sample is steps 1–5 above with ``y_n = y``.  The samples are
         computed into locals and committed together: a step whose result would
-        be NaN or infinite (an overflow on an extreme measurement) raises and
+        be NaN or infinite (an overflow from an extreme, if finite, state) raises and
         leaves the controller as it was.  Checking the last sample's values is
         enough, since the samples use only ``+``, ``-`` and ``*``, which never
         turn a NaN or an infinity back into a finite number, and every value of

@@ -395,7 +395,7 @@ def test_replicates_with_the_same_inputs_have_keys_of_their_own(tmp_path):
 
 
 def test_a_campaign_whose_runs_failed_ends_with_a_summary_line_and_status_1(ssp_path, here, capsys):
-    # an unstable design: it passes every check before the run and fails at 35.65 s, retried once
+    # an unstable design: it passes every check before the run and fails at 35.7 s, retried once
     text = CAMPAIGN.format(ssp=ssp_path.as_posix()).replace("stop_time = 2.0", "stop_time = 40.0")
     (here / "c.toml").write_text(text.replace('["noise_rms_0_2"]', '["noise_rms_0_40"]') +
                                  "[parameters]\n'controller.sample_period' = 0.1\n'controller.time_constant' = 8.0\n")
@@ -403,7 +403,8 @@ def test_a_campaign_whose_runs_failed_ends_with_a_summary_line_and_status_1(ssp_
          f"cosim: error: 1 of 1 runs failed after a retry; their errors are in {here / 'out' / 'results.csv'}",
          status=1, out=here / "out")
     record = json.loads((here / "out" / campaign.JOURNAL).read_text().splitlines()[0])
-    assert record["attempts"] == 2 and record["error"].startswith("table: fmi2SetReal failed at t = 35.65 s")
+    assert record["attempts"] == 2 and record["error"].startswith(
+        "controller: doStep failed at t = 35.7 s: command would be inf m")
 
 
 # concurrency: one process writes into an output folder at a time
@@ -565,7 +566,7 @@ import sys
 from cosim_cli.main import main
 ssp, toml = sys.argv[1:3]
 statuses = [main(["run", ssp, "--stop-time", "2", "--no-plot", "--out", "ok"]),
-            main(["run", ssp, "--stop-time", "2", "--no-plot", "--out", "failed", "--set", "controller.sample_period=0.52"]),
+            main(["run", ssp, "--stop-time", "2", "--no-plot", "--out", "failed", "--set", "vehicle.max_step=1e-9"]),
             main(["campaign", toml, "--no-progress", "--workers", "2"])]
 sys.exit(0 if statuses == [0, 2, 1] else 1)
 """
