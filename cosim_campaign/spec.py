@@ -13,8 +13,8 @@ import numpy as np
 
 from cosim import ssp
 from cosim.errors import CosimError
-from cosim.limits import MAX_RUNS
-from cosim.system import load_fmu
+from cosim.limits import MAX_CAMPAIGN_FILE_BYTES, MAX_RUNS
+from cosim.fmu_loader import load_fmu
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -26,7 +26,7 @@ from cosim_metrics.pointing import too_short
 from .metrics import RUN_METRICS, WINDOW_METRICS, metric_unit
 
 __all__ = ['DISTRIBUTIONS', 'SEED_LIMIT', 'Distribution', 'Requirement', 'Campaign', 'load_campaign', 'check_size',
-           'value_text', 'check_parameters']
+           'check_parameters']
 
 
 SEED_LIMIT = ssp.INTEGER_RANGE[1] + 1  # FMI Integer is 32-bit signed: seeds lie in [0, 2**31)
@@ -173,6 +173,10 @@ def load_campaign(path) -> Campaign:
     if path.is_dir():
         raise CosimError(f"{path}: a folder, not a campaign file")
     try:
+        size = path.stat().st_size
+        if size > MAX_CAMPAIGN_FILE_BYTES:
+            raise CosimError(f"{where}: {size} bytes, more than a campaign file may have "
+                             f"({MAX_CAMPAIGN_FILE_BYTES}, cosim.limits.MAX_CAMPAIGN_FILE_BYTES); refused")
         document = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise CosimError(f"{path}: no such campaign file") from None
@@ -183,6 +187,8 @@ def load_campaign(path) -> Campaign:
         raise CosimError(f"{path}: cannot be read ({error.strerror or error})") from None
     except tomllib.TOMLDecodeError as error:
         raise CosimError(f"{where}: not valid TOML ({error})") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise CosimError(f"{where}: arrays or tables nested too deep for a campaign file") from None
     unknown = sorted(set(document) - _SECTIONS)
     if unknown:
         _fail(where, f"unknown section [{unknown[0]}]{ssp.suggest(unknown[0], _SECTIONS)}")
@@ -268,13 +274,6 @@ def check_size(campaign: Campaign, max_runs: int = MAX_RUNS) -> int:
         _fail(campaign.source.name, f"{runs} runs ({campaign.runs} per grid point), more than the limit of "
                                     f"{max_runs} (raise it with --max-runs, or max_runs)")
     return runs
-
-
-def value_text(value) -> str:
-    """A parameter value as the master's ``--set`` reads it (repr of a float round-trips exactly)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value)
 
 
 def check_parameters(campaign: Campaign, ssp_path) -> Campaign:
