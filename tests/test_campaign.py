@@ -2,6 +2,7 @@
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -157,8 +158,8 @@ def test_every_backend_gives_the_same_table_row_for_row(tiny, ssp_path, tmp_path
     failed = [row for row in table if row["status"] == "failed"]
     # the unstable design fails during the run, is retried once and recorded with the FMU's message
     assert [row["controller.time_constant"] for row in failed] == [8.0, 8.0]
-    assert all(row["attempts"] == 2 and row["error"].startswith("table: fmi2SetReal failed at t = ")
-               and "command = inf is not a finite number" in row["error"] for row in failed)
+    assert all(row["attempts"] == 2 and row["error"].startswith("controller: doStep failed at t = ")
+               and re.search(r"command would be -?inf m: ", row["error"]) for row in failed)
     assert all(row["attempts"] == 1 and row["error"] == "" for row in ok)
     assert all(math.isnan(row["qbar_rms_20_60"]) for row in failed)
     # a row is what simulate() gives with the row's parameters: the seeds and draws reach the FMUs
