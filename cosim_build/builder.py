@@ -17,6 +17,7 @@ import os
 import sys
 import zipfile
 from dataclasses import dataclass
+from decimal import Decimal
 from pathlib import Path
 from typing import Callable, Iterable, Optional, Tuple
 from xml.etree import ElementTree as ET
@@ -30,7 +31,7 @@ from .native import native_library
 from .private_package import package_members
 
 __all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "STAMP", "build_all", "build_fmu", "build_ssp", "cache_key",
-           "default_output", "is_current", "kite_ssp_path", "slave_class", "write_zip"]
+           "default_output", "is_current", "kite_ssp_path", "slave_class", "with_omsimulator_annotation", "write_zip"]
 
 _HERE = Path(__file__).resolve().parent
 #: The source checkout this package runs from (an editable install), or None for an installed wheel.
@@ -42,6 +43,8 @@ SSP_NAME = "tethered_pointing.ssp"
 KITE_FOLDER = "kite_orbit"
 KITE_SSP_NAME = "kite_orbit.ssp"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+#: the namespace of OMSimulator's own SSD annotations (type org.openmodelica), as OMSimulator writes it
+OMS_NAMESPACE = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 GENERATION_TOOL = f"{TOOL} {__version__}"
 
 
@@ -121,7 +124,7 @@ def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: P
 
     A subfolder that holds a SystemStructure.ssd of its own is another system and is left out.
     """
-    ssd = (ssp_dir / "SystemStructure.ssd").read_bytes()
+    ssd = with_omsimulator_annotation((ssp_dir / "SystemStructure.ssd").read_bytes())
     files = {"SystemStructure.ssd": ssd}
     # parameter sets, and in subfolders the component-level bindings of the SSD
     for path in sorted(ssp_dir.glob("*.ssv")) + sorted(ssp_dir.glob("*/*.ssv")):
@@ -134,6 +137,45 @@ def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: P
     destination = Path(destination) if destination else ssp_dir / SSP_NAME
     write_zip(destination, files)
     return destination
+
+
+def with_omsimulator_annotation(ssd: bytes) -> bytes:
+    """The SSD with OMSimulator's annotation of its fixed-step master appended to the system.
+
+    OMSimulator (3.0) takes a system's type only from its own annotation
+    (``oms:SimulationInformation``); without one it cannot add the system and
+    aborts.  The annotation names its fixed-step (Jacobi) master ``oms-ma``
+    with the default experiment's step, which the source SSD states once, as
+    the ``baseStepSize`` of OSP's annotation of its DefaultExperiment;
+    OMSimulator reads the stop time from the DefaultExperiment itself.  SSP
+    allows vendor annotations beside each other.  ``stepSize`` and
+    ``relativeTolerance`` (required by OMSimulator's schema, unused by a
+    fixed-step master) are ``xs:decimal`` there, so they are written without
+    an exponent.
+    """
+    root = ET.fromstring(ssd)
+    closing = b"</ssd:System>"
+    (system,) = [element for element in root if element.tag.endswith("}System")]
+    # the system's Annotations element comes last in it, once
+    if ssd.count(closing) != 1 or any(element.tag.endswith("}Annotations") for element in system):
+        raise ValueError(f"SystemStructure.ssd: OMSimulator's annotation goes at the end of the system, which must "
+                         f"be the only one (one {closing.decode()}) and carry no ssd:Annotations of its own")
+    steps = [element.get("baseStepSize") for element in root.iter() if element.tag.endswith("}FixedStepAlgorithm")]
+    if len(steps) != 1 or steps[0] is None:
+        raise ValueError("SystemStructure.ssd: the DefaultExperiment must give its step once, as an OSP "
+                         "FixedStepAlgorithm baseStepSize")
+    annotation = (
+        "  <ssd:Annotations>\n"
+        '      <ssc:Annotation type="org.openmodelica">\n'
+        f'        <oms:Annotations xmlns:oms="{OMS_NAMESPACE}">\n'
+        "          <oms:SimulationInformation>\n"
+        f'            <oms:FixedStepMaster description="oms-ma" stepSize="{Decimal(steps[0]):f}" '
+        'relativeTolerance="0.0001"/>\n'
+        "          </oms:SimulationInformation>\n"
+        "        </oms:Annotations>\n"
+        "      </ssc:Annotation>\n"
+        "    </ssd:Annotations>\n  ")
+    return ssd.replace(closing, annotation.encode() + closing)
 
 
 def kite_ssp_path(ssp_path: Path) -> Path:
@@ -152,7 +194,9 @@ def cache_key() -> str:
 
     roots = [Path(importlib.import_module(name).__file__).parent
              for name in ("fmu_runtime", *sorted({s.model_package for s in FMU_SOURCES}))]
-    roots += [Path(pythonfmu.__file__).parent, SSP_DIR]
+    # the builder itself and the GUID's definition make the bytes as much as the sources do
+    roots += [Path(pythonfmu.__file__).parent, SSP_DIR, _HERE]
+    digest.update(Path(importlib.import_module("cosim.content_guid").__file__).read_bytes())
     for root in roots:
         for path in sorted(root.rglob("*")):
             if path.is_file() and path.suffix in (".py", ".c", ".h", ".md", ".ssd", ".ssv"):
@@ -216,17 +260,15 @@ def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], Non
     Returns (fmu paths, the laboratory's ssp path); :func:`kite_ssp_path` gives the other.
 
     Without ``out``: :func:`default_output`. A build that :func:`is_current`
-    is returned as it is (the same sources give the same bytes); otherwise
-    ``announce``, if given, is called with one line saying why it builds.
+    is returned as it is (the same sources give the same bytes); otherwise,
+    once built, ``announce`` (if given) is called with one line saying why.
     """
     out = Path(out) if out is not None else default_output()
     current = _current_build(out)
     if current is not None:
         return current
     stamp_path = out / "fmus" / STAMP
-    if announce is not None:
-        announce(f"building the FMUs and the .ssp files into {out} "
-                 f"({'their sources changed since the last build' if stamp_path.exists() else 'no build yet'})")
+    why = "their sources changed since the last build" if stamp_path.exists() else "no build yet"
     stamp_path.unlink(missing_ok=True)  # a build killed midway is never taken for current
     fmus = [build_fmu(source, out / "fmus") for source in FMU_SOURCES]
     # the two systems share the StepperTable, Autocollimator and PointingController files
@@ -236,4 +278,6 @@ def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], Non
     written = stamp_path.with_name(f"{STAMP}.{os.getpid()}.tmp")
     written.write_text(json.dumps(stamp, indent=1), encoding="utf-8")
     written.replace(stamp_path)
+    if announce is not None:  # after the build: a build that fails says only why it failed
+        announce(f"built the FMUs and the .ssp files into {out} ({why})")
     return fmus, ssp
