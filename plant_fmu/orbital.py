@@ -74,21 +74,21 @@ the local vertical, then turns at +n in the body and its line of action swings
 across the vehicle: the moment arm of the table shrinks as :math:`\cos\psi`.
 
 Integration is classic fourth-order Runge-Kutta with the attach point and the
-disturbance torque held over each substep, as in :mod:`plant_fmu.vehicle`.
+disturbance torque held over each substep, as in :mod:`plant_fmu.vehicle` (:mod:`plant_fmu.planar_body`).
 """
 
 import math
 
-from fmu_runtime.errors import require_finite, require_finite_input, require_model_tag, require_step_size
-from plant_fmu.noise import GaussianNoise
-from plant_fmu.vehicle import SUBSTEP_ROUNDING_TOLERANCE
 from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters, gravity_difference
+from plant_fmu.planar_body import PlanarBody
 
 __all__ = ["OrbitalSubsatellite"]
 
 
-class OrbitalSubsatellite:
+class OrbitalSubsatellite(PlanarBody):
     """Tethered subsatellite below a station in a circular orbit, driven by the attach-point position.
+
+    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state) whose angle is the pitch phi.
 
     Parameters
     ----------
@@ -127,10 +127,13 @@ class OrbitalSubsatellite:
     """
 
     MODEL_NAME = "OrbitalSubsatellite"
+    ANGLE = "pitch"
+    OUTPUTS = (("tension", "N"), ("torque", "N m"), ("gravity_gradient_torque", "N m"), ("pitch", "rad"),
+               ("reference_angle", "rad"), ("attitude", "rad"), ("rate", "rad/s"), ("tether_angle", "rad"),
+               ("line_of_action_angle", "rad"), ("moment_arm", "m"), ("stretch", "m"), ("x", "m"), ("y", "m"))
 
     def __init__(self, parameters=None, attach_point=0.0):
-        self.parameters = OrbitalSubsatelliteParameters() if parameters is None else parameters
-        self.parameters.validate()
+        super().__init__(OrbitalSubsatelliteParameters() if parameters is None else parameters, attach_point)
         p = self.parameters
         # calculated parameters of the FMU
         self.orbital_rate = p.orbital_rate
@@ -139,11 +142,9 @@ class OrbitalSubsatellite:
         self.tension_over_inertia = p.tension_over_inertia
         self.libration_frequency = p.libration_frequency
         self.elastic_frequency = p.elastic_frequency
-        self._dynamics = self._build_dynamics()
-        self.initialize(attach_point)
 
     def _build_dynamics(self):
-        """The right-hand side with the parameters bound as closure constants (see plant_fmu.vehicle)."""
+        """The right-hand side with the parameters bound as closure constants (see :mod:`plant_fmu.vehicle`)."""
         p = self.parameters
         mu, radius = p.gravitational_parameter, p.orbit_radius
         n = p.orbital_rate
@@ -193,18 +194,16 @@ class OrbitalSubsatellite:
 
         return dynamics
 
-    def initialize(self, attach_point=0.0):
-        """Reset to rest in tether equilibrium for attach-point position ``attach_point`` [m].
+    def _initial_state(self, attach_point):
+        """Rest in tether equilibrium for attach-point position ``attach_point`` [m].
 
         The attach point is placed at the equilibrium span on the line at
         ``initial_libration`` from the local vertical, the mass center at
         ``P - R(phi_a) p_b``; the mass center is at rest in the orbiting
         frame, the attitude error is ``initial_attitude`` with rate
-        ``initial_rate`` (so in inertial pointing the body turns at -n in the
-        frame), and the disturbance generator is re-seeded.
+        ``initial_rate`` (so in inertial pointing the body turns at -n in the frame).
         """
         p = self.parameters
-        attach_point = require_finite_input("attach_point", attach_point, "m")
         lever = attach_point + p.cm_offset
         pitch = float(p.initial_attitude) + p.reference_angle(0.0)
         attach_angle = pitch + p.turntable_angle(0.0)
@@ -212,108 +211,22 @@ class OrbitalSubsatellite:
         cos_a, sin_a = math.cos(attach_angle), math.sin(attach_angle)
         offset_x = -p.attach_arm * cos_a - lever * sin_a
         offset_y = -p.attach_arm * sin_a + lever * cos_a
-        self._position_x = span * math.cos(p.initial_libration) - offset_x
-        self._position_y = span * math.sin(p.initial_libration) - offset_y
-        self._pitch = pitch
-        self._velocity_x = 0.0
-        self._velocity_y = 0.0
-        self._rate = float(p.initial_rate) + p.reference_rate
-        self._attach_point = attach_point
-        self._reference_x = self._position_x
-        self._noise = GaussianNoise(p.seed)
-        self.time = 0.0
-        self.disturbance_torque = 0.0
-        self._update_outputs()
+        return (span * math.cos(p.initial_libration) - offset_x, span * math.sin(p.initial_libration) - offset_y,
+                pitch, 0.0, 0.0, float(p.initial_rate) + p.reference_rate)
 
-    def _update_outputs(self):
-        """Compute the output attributes from the current state and attach point."""
+    def _outputs(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance):
+        """The values of ``OUTPUTS`` at a state."""
         p = self.parameters
-        lever = self._attach_point + p.cm_offset
+        lever = attach_point + p.cm_offset
         (_, _, _, tension, tether_torque, gravity_torque, attach_x, attach_y,
-         attach_angle) = self._dynamics(self.time, self._position_x, self._position_y, self._pitch,
-                                        self._velocity_x, self._velocity_y, self._rate, lever,
-                                        self.disturbance_torque)
-        reference = p.reference_angle(self.time)
-        self.pitch = self._pitch
-        self.reference_angle = reference
-        self.attitude = self._pitch - reference
-        self.rate = self._rate - p.reference_rate
-        self.tension = tension
-        self.torque = tether_torque
-        self.gravity_gradient_torque = gravity_torque
-        self.tether_angle = math.atan2(attach_y, attach_x)
-        self.line_of_action_angle = self.tether_angle - attach_angle
-        self.moment_arm = (lever * math.cos(self.line_of_action_angle)
-                           + p.attach_arm * math.sin(self.line_of_action_angle))
-        self.stretch = math.hypot(attach_x, attach_y) - p.tether_length
-        self.x = self._position_x - self._reference_x
-        self.y = self._position_y
-        self.slack = tension == 0.0
-
-    def substep_count(self, step_size):
-        """Equal RK4 substeps for ``step_size`` [s], as :meth:`plant_fmu.vehicle.AirBearingVehicle.substep_count`."""
-        ratio = step_size / self.parameters.max_step
-        return max(1, math.ceil(ratio * (1.0 - SUBSTEP_ROUNDING_TOLERANCE)))
-
-    def step(self, time, step_size, attach_point):
-        """Advance from ``time`` by ``step_size`` [s] with the attach point ``attach_point`` [m] held.
-
-        Raises
-        ------
-        InputError
-            If an input is not finite or ``step_size`` is not positive.
-        """
-        time = require_finite_input("time", time, "s")
-        step_size = require_step_size(step_size)
-        attach_point = require_finite_input("attach_point", attach_point, "m")
-        count = self.substep_count(step_size)
-        h = step_size / count
-        half_h, sixth_h = 0.5 * h, h / 6.0
-        lever = attach_point + self.parameters.cm_offset
-        psd = self.parameters.disturbance_torque_psd
-        disturbance_rms = math.sqrt(psd / h)  # a white torque of intensity S held over h has variance S / h
-        normal = self._noise.normal
-        f = self._dynamics
-        disturbance = 0.0
-        px, py, q = self._position_x, self._position_y, self._pitch
-        vx, vy, w = self._velocity_x, self._velocity_y, self._rate
-        for index in range(count):
-            t = time + index * h
-            if psd > 0.0:
-                disturbance = disturbance_rms * normal()
-            a1x, a1y, a1w = f(t, px, py, q, vx, vy, w, lever, disturbance)[:3]
-            vx2, vy2, w2 = vx + half_h * a1x, vy + half_h * a1y, w + half_h * a1w
-            a2x, a2y, a2w = f(t + half_h, px + half_h * vx, py + half_h * vy, q + half_h * w, vx2, vy2, w2,
-                              lever, disturbance)[:3]
-            vx3, vy3, w3 = vx + half_h * a2x, vy + half_h * a2y, w + half_h * a2w
-            a3x, a3y, a3w = f(t + half_h, px + half_h * vx2, py + half_h * vy2, q + half_h * w2, vx3, vy3, w3,
-                              lever, disturbance)[:3]
-            vx4, vy4, w4 = vx + h * a3x, vy + h * a3y, w + h * a3w
-            a4x, a4y, a4w = f(t + h, px + h * vx3, py + h * vy3, q + h * w3, vx4, vy4, w4, lever, disturbance)[:3]
-            px += sixth_h * (vx + 2.0 * (vx2 + vx3) + vx4)
-            py += sixth_h * (vy + 2.0 * (vy2 + vy3) + vy4)
-            q += sixth_h * (w + 2.0 * (w2 + w3) + w4)
-            vx += sixth_h * (a1x + 2.0 * (a2x + a3x) + a4x)
-            vy += sixth_h * (a1y + 2.0 * (a2y + a3y) + a4y)
-            w += sixth_h * (a1w + 2.0 * (a2w + a3w) + a4w)
-        self._position_x, self._position_y, self._pitch = px, py, q
-        self._velocity_x, self._velocity_y, self._rate = vx, vy, w
-        self._attach_point = attach_point
-        self.disturbance_torque = disturbance
-        self.time = time + step_size
-        self._update_outputs()
-
-    def state_derivative(self, state, attach_point, time=0.0, disturbance_torque=0.0):
-        """Time derivative of ``(X, Y, phi, dX/dt, dY/dt, dphi/dt)`` (X, Y from the station) at ``time``."""
-        position_x, position_y, pitch, velocity_x, velocity_y, rate = (float(v) for v in state)
-        lever = float(attach_point) + self.parameters.cm_offset
-        ax, ay, alpha = self._dynamics(float(time), position_x, position_y, pitch, velocity_x, velocity_y, rate,
-                                       lever, float(disturbance_torque))[:3]
-        return (velocity_x, velocity_y, rate, ax, ay, alpha)
-
-    def state_vector(self):
-        """``(X, Y, phi, dX/dt, dY/dt, dphi/dt)`` in the orbiting frame."""
-        return (self._position_x, self._position_y, self._pitch, self._velocity_x, self._velocity_y, self._rate)
+         attach_angle) = self._dynamics(time, px, py, q, vx, vy, w, lever, disturbance)
+        reference = p.reference_angle(time)
+        tether_angle = math.atan2(attach_y, attach_x)
+        line_of_action_angle = tether_angle - attach_angle
+        moment_arm = lever * math.cos(line_of_action_angle) + p.attach_arm * math.sin(line_of_action_angle)
+        return (tension, tether_torque, gravity_torque, q, reference, q - reference, w - p.reference_rate,
+                tether_angle, line_of_action_angle, moment_arm, math.hypot(attach_x, attach_y) - p.tether_length,
+                px - reference_x, py)
 
     def jacobi_integral(self):
         r"""The energy in the orbiting frame [J], constant without damping, turntable or gravity-gradient torque.
@@ -338,45 +251,3 @@ class OrbitalSubsatellite:
         kinetic = 0.5 * p.mass * (self._velocity_x**2 + self._velocity_y**2) + 0.5 * p.inertia * self._rate**2
         spring = 0.5 * self.tension**2 / p.tether_stiffness
         return kinetic - 0.5 * p.mass * n2 * (x * x + y * y) + p.mass * gravity + spring
-
-    def get_state(self):
-        """The complete model state as a JSON-serializable dict."""
-        return {
-            "model": self.MODEL_NAME,
-            "time": self.time,
-            "position_x": self._position_x,
-            "position_y": self._position_y,
-            "pitch": self._pitch,
-            "velocity_x": self._velocity_x,
-            "velocity_y": self._velocity_y,
-            "rate": self._rate,
-            "attach_point": self._attach_point,
-            "reference_x": self._reference_x,
-            "disturbance_torque": self.disturbance_torque,
-            "noise": self._noise.get_state(),
-        }
-
-    def set_state(self, state):
-        """Restore a state of :meth:`get_state` from a model with the same parameters.
-
-        Raises
-        ------
-        ParameterError
-            If the state comes from another model or holds non-finite numbers.
-        """
-        require_model_tag(state, self.MODEL_NAME)
-        keys = ("time", "position_x", "position_y", "pitch", "velocity_x", "velocity_y", "rate", "attach_point",
-                "reference_x", "disturbance_torque")
-        values = {key: require_finite(f"state {key}", state[key]) for key in keys}
-        noise = GaussianNoise(self.parameters.seed)
-        noise.set_state(state["noise"])
-        self.time = values["time"]
-        self._position_x, self._position_y = values["position_x"], values["position_y"]
-        self._pitch = values["pitch"]
-        self._velocity_x, self._velocity_y = values["velocity_x"], values["velocity_y"]
-        self._rate = values["rate"]
-        self._attach_point = values["attach_point"]
-        self._reference_x = values["reference_x"]
-        self.disturbance_torque = values["disturbance_torque"]
-        self._noise = noise
-        self._update_outputs()

@@ -31,7 +31,8 @@ carries all the compliance.  At :math:`q = 0` with the tether along X,
 :math:`F_0 = T = m g'` at equilibrium.
 
 Integration is classic fourth-order Runge-Kutta with the attach point and
-the disturbance torque held constant over each internal substep.
+the disturbance torque held constant over each internal substep
+(:mod:`plant_fmu.planar_body`).
 """
 
 import math
@@ -40,15 +41,15 @@ from dataclasses import dataclass
 from fmu_runtime.errors import (
     ParameterError,
     require_finite,
-    require_finite_input,
-    require_model_tag,
     require_non_negative,
     require_positive,
     require_seed,
-    require_step_size,
 )
-from plant_fmu.noise import GaussianNoise
 from fmu_runtime.units import ARCSEC
+from plant_fmu.planar_body import PlanarBody
+
+__all__ = ["ARCMIN", "DEFAULT_MASS", "SPRING_MODE_FREQUENCY", "STANDARD_GRAVITY", "AirBearingVehicle",
+           "AirBearingVehicleParameters"]
 
 ARCMIN = 60.0 * ARCSEC
 
@@ -67,14 +68,6 @@ AIR_PAD_AREA = 0.1  # m^2, assumed total pad area
 AIR_PAD_RADIUS_OF_GYRATION = 0.2  # m, assumed
 DEFAULT_TRANSLATIONAL_DAMPING = NITROGEN_VISCOSITY * AIR_PAD_AREA / AIR_FILM_THICKNESS
 DEFAULT_ROTATIONAL_DAMPING = DEFAULT_TRANSLATIONAL_DAMPING * AIR_PAD_RADIUS_OF_GYRATION**2
-
-# step_size / max_step is allowed to exceed an integer by this relative
-# round-off before another substep is added (0.15 / 0.05 = 3.0000000000000004).
-SUBSTEP_ROUNDING_TOLERANCE = 1e-9
-# At most this many RK4 substeps per step (about 5 ms of work): a max_step far below the step
-# would run for hours, for no accuracy the 0.30 Hz mode needs (0.05 s already gives 1e-9).
-MAX_SUBSTEPS = 1000
-
 
 @dataclass(frozen=True)
 class AirBearingVehicleParameters:
@@ -179,8 +172,10 @@ class AirBearingVehicleParameters:
         return self.tether_length + self.spring_free_length + self.equilibrium_tension / self.spring_stiffness
 
 
-class AirBearingVehicle:
+class AirBearingVehicle(PlanarBody):
     """Tethered air-bearing vehicle driven by the attach-point position.
+
+    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state) whose angle is the attitude q.
 
     Parameters
     ----------
@@ -216,12 +211,12 @@ class AirBearingVehicle:
     """
 
     MODEL_NAME = "AirBearingVehicle"
+    ANGLE = "attitude"
+    OUTPUTS = (("tension", "N"), ("torque", "N m"), ("attitude", "rad"), ("rate", "rad/s"), ("x", "m"), ("y", "m"),
+               ("tether_angle", "rad"))
 
     def __init__(self, parameters=None, attach_point=0.0):
-        self.parameters = AirBearingVehicleParameters() if parameters is None else parameters
-        self.parameters.validate()
-        self._dynamics = self._build_dynamics()
-        self.initialize(attach_point)
+        super().__init__(AirBearingVehicleParameters() if parameters is None else parameters, attach_point)
 
     def _build_dynamics(self):
         """Return the right-hand-side function with the parameters bound as closure constants.
@@ -240,8 +235,8 @@ class AirBearingVehicle:
         rotational_damping = p.rotational_damping
         cos, sin, sqrt = math.cos, math.sin, math.sqrt
 
-        def dynamics(position_x, position_y, attitude, velocity_x, velocity_y, rate, lever, disturbance):
-            """Return (ax, ay, alpha, tension, tether_torque, dx, dy) at one state.
+        def dynamics(time, position_x, position_y, attitude, velocity_x, velocity_y, rate, lever, disturbance):
+            """Return (ax, ay, alpha, tension, tether_torque, dx, dy) at one state (the table does not move: no time).
 
             ``lever`` is the lateral body coordinate r + c of the attach point.
             """
@@ -275,174 +270,28 @@ class AirBearingVehicle:
 
         return dynamics
 
-    def initialize(self, attach_point=0.0):
-        """Reset to the initial equilibrium for attach-point position ``attach_point`` [m].
+    def _initial_state(self, attach_point):
+        """The initial equilibrium for attach-point position ``attach_point`` [m].
 
         The attach point P is placed on the +X axis at the equilibrium span
         L_t + s0 + m g'/k (tension m g' balances gravity), the mass center at
-        ``P - R(q0) p_b``, velocities are zero except the initial attitude
-        rate, and the disturbance generator is re-seeded.
+        ``P - R(q0) p_b``, velocities are zero except the initial attitude rate.
         """
         p = self.parameters
-        attach_point = require_finite_input("attach_point", attach_point, "m")
         lever = attach_point + p.cm_offset
         attitude = float(p.initial_attitude)
         cos_q = math.cos(attitude)
         sin_q = math.sin(attitude)
-        self._position_x = p.equilibrium_tether_span - (-p.attach_arm * cos_q - lever * sin_q)
-        self._position_y = -(-p.attach_arm * sin_q + lever * cos_q)
-        self._attitude = attitude
-        self._velocity_x = 0.0
-        self._velocity_y = 0.0
-        self._rate = float(p.initial_rate)
-        self._attach_point = attach_point
-        self._reference_x = self._position_x
-        self._noise = GaussianNoise(p.seed)
-        self.time = 0.0
-        self.disturbance_torque = 0.0
-        self._update_outputs()
+        position_x = p.equilibrium_tether_span - (-p.attach_arm * cos_q - lever * sin_q)
+        position_y = -(-p.attach_arm * sin_q + lever * cos_q)
+        return position_x, position_y, attitude, 0.0, 0.0, float(p.initial_rate)
 
-    def _update_outputs(self):
-        """Compute the output attributes from the current state and attach point."""
+    def _outputs(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance):
+        """The values of ``OUTPUTS`` at a state."""
         _, _, _, tension, tether_torque, dx, dy = self._dynamics(
-            self._position_x,
-            self._position_y,
-            self._attitude,
-            self._velocity_x,
-            self._velocity_y,
-            self._rate,
-            self._attach_point + self.parameters.cm_offset,
-            self.disturbance_torque,
-        )
-        self.attitude = self._attitude
-        self.rate = self._rate
-        self.tension = tension
-        self.torque = tether_torque
-        self.x = self._position_x - self._reference_x
-        self.y = self._position_y
+            time, px, py, q, vx, vy, w, attach_point + self.parameters.cm_offset, disturbance)
         # The angle from e = -X to d is atan2(e x d, e . d) = atan2(-dy, -dx).
-        self.tether_angle = math.atan2(-dy, -dx)
-        self.slack = tension == 0.0
-
-    def substep_count(self, step_size):
-        """Return the number of equal RK4 substeps used for ``step_size`` [s].
-
-        ``ceil(step_size / max_step)``, except that a ratio exceeding an
-        integer by round-off only (relative 1e-9) does not add a substep.
-        """
-        ratio = step_size / self.parameters.max_step
-        count = max(1, math.ceil(ratio * (1.0 - SUBSTEP_ROUNDING_TOLERANCE)))
-        if count > MAX_SUBSTEPS:
-            raise ParameterError(f"max_step {self.parameters.max_step!r} s would split the {step_size!r} s step into "
-                                 f"{count} RK4 substeps, more than {MAX_SUBSTEPS}; use a max_step of at least "
-                                 f"{step_size / MAX_SUBSTEPS:g} s")
-        return count
-
-    def step(self, time, step_size, attach_point):
-        """Advance the vehicle from ``time`` by ``step_size`` with the attach point held.
-
-        Parameters
-        ----------
-        time : float
-            Communication time at the start of the step [s].
-        step_size : float
-            Step length h > 0 [s], split into ``substep_count(h)`` RK4 substeps.
-        attach_point : float
-            Attach-point position r relative to the assumed mass center [m].
-
-        Raises
-        ------
-        InputError
-            If an input is not finite or ``step_size`` is not positive.
-        ParameterError
-            If the step needs more than :data:`MAX_SUBSTEPS` substeps of ``max_step``.
-        """
-        time = require_finite_input("time", time, "s")
-        step_size = require_step_size(step_size)
-        attach_point = require_finite_input("attach_point", attach_point, "m")
-        count = self.substep_count(step_size)
-        h = step_size / count
-        half_h = 0.5 * h
-        sixth_h = h / 6.0
-        lever = attach_point + self.parameters.cm_offset
-        psd = self.parameters.disturbance_torque_psd
-        # A white torque of intensity S held over h has variance S / h.
-        disturbance_rms = math.sqrt(psd / h)
-        normal = self._noise.normal
-        dynamics = self._dynamics
-        disturbance = 0.0
-        px, py, q = self._position_x, self._position_y, self._attitude
-        vx, vy, w = self._velocity_x, self._velocity_y, self._rate
-        for _ in range(count):
-            if psd > 0.0:
-                disturbance = disturbance_rms * normal()
-            a1x, a1y, a1w = dynamics(px, py, q, vx, vy, w, lever, disturbance)[:3]
-            vx2 = vx + half_h * a1x
-            vy2 = vy + half_h * a1y
-            w2 = w + half_h * a1w
-            a2x, a2y, a2w = dynamics(
-                px + half_h * vx, py + half_h * vy, q + half_h * w, vx2, vy2, w2, lever, disturbance
-            )[:3]
-            vx3 = vx + half_h * a2x
-            vy3 = vy + half_h * a2y
-            w3 = w + half_h * a2w
-            a3x, a3y, a3w = dynamics(
-                px + half_h * vx2, py + half_h * vy2, q + half_h * w2, vx3, vy3, w3, lever, disturbance
-            )[:3]
-            vx4 = vx + h * a3x
-            vy4 = vy + h * a3y
-            w4 = w + h * a3w
-            a4x, a4y, a4w = dynamics(
-                px + h * vx3, py + h * vy3, q + h * w3, vx4, vy4, w4, lever, disturbance
-            )[:3]
-            px += sixth_h * (vx + 2.0 * (vx2 + vx3) + vx4)
-            py += sixth_h * (vy + 2.0 * (vy2 + vy3) + vy4)
-            q += sixth_h * (w + 2.0 * (w2 + w3) + w4)
-            vx += sixth_h * (a1x + 2.0 * (a2x + a3x) + a4x)
-            vy += sixth_h * (a1y + 2.0 * (a2y + a3y) + a4y)
-            w += sixth_h * (a1w + 2.0 * (a2w + a3w) + a4w)
-        self._position_x, self._position_y, self._attitude = px, py, q
-        self._velocity_x, self._velocity_y, self._rate = vx, vy, w
-        self._attach_point = attach_point
-        self.disturbance_torque = disturbance
-        self.time = time + step_size
-        self._update_outputs()
-
-    def state_derivative(self, state, attach_point, disturbance_torque=0.0):
-        """Return the time derivative of the 6-state vector (the model's right-hand side).
-
-        Parameters
-        ----------
-        state : sequence of float
-            ``(X, Y, q, dX/dt, dY/dt, dq/dt)`` with X, Y the absolute
-            mass-center position from the anchor [m, m, rad, m/s, m/s, rad/s].
-        attach_point : float
-            Attach-point position r [m].
-        disturbance_torque : float, optional
-            Disturbance torque [N m].
-
-        Returns
-        -------
-        tuple of float
-            ``(dX/dt, dY/dt, dq/dt, d2X/dt2, d2Y/dt2, d2q/dt2)``.
-        """
-        position_x, position_y, attitude, velocity_x, velocity_y, rate = (float(v) for v in state)
-        lever = float(attach_point) + self.parameters.cm_offset
-        ax, ay, alpha = self._dynamics(
-            position_x, position_y, attitude, velocity_x, velocity_y, rate, lever, float(disturbance_torque)
-        )[:3]
-        return (velocity_x, velocity_y, rate, ax, ay, alpha)
-
-    def state_vector(self):
-        """Return ``(X, Y, q, dX/dt, dY/dt, dq/dt)`` with X, Y absolute from the anchor."""
-        return (
-            self._position_x,
-            self._position_y,
-            self._attitude,
-            self._velocity_x,
-            self._velocity_y,
-            self._rate,
-        )
+        return tension, tether_torque, q, w, px - reference_x, py, math.atan2(-dy, -dx)
 
     def energy(self):
         r"""Return the mechanical energy [J] for the current attach point.
@@ -460,59 +309,3 @@ class AirBearingVehicle:
         # T = k delta, so (1/2) k delta^2 = T^2 / (2 k); zero when slack.
         spring = 0.5 * self.tension**2 / p.spring_stiffness
         return kinetic + spring - p.mass * p.tilt_gravity * self._position_x
-
-    def get_state(self):
-        """Return the complete model state as a JSON-serializable dict."""
-        return {
-            "model": self.MODEL_NAME,
-            "time": self.time,
-            "position_x": self._position_x,
-            "position_y": self._position_y,
-            "attitude": self._attitude,
-            "velocity_x": self._velocity_x,
-            "velocity_y": self._velocity_y,
-            "rate": self._rate,
-            "attach_point": self._attach_point,
-            "reference_x": self._reference_x,
-            "disturbance_torque": self.disturbance_torque,
-            "noise": self._noise.get_state(),
-        }
-
-    def set_state(self, state):
-        """Restore a state produced by :meth:`get_state` of a vehicle with the same parameters.
-
-        Raises
-        ------
-        ParameterError
-            If the state comes from another model or holds non-finite numbers.
-        """
-        require_model_tag(state, self.MODEL_NAME)
-        values = {
-            key: require_finite(f"state {key}", state[key])
-            for key in (
-                "time",
-                "position_x",
-                "position_y",
-                "attitude",
-                "velocity_x",
-                "velocity_y",
-                "rate",
-                "attach_point",
-                "reference_x",
-                "disturbance_torque",
-            )
-        }
-        noise = GaussianNoise(self.parameters.seed)
-        noise.set_state(state["noise"])
-        self.time = values["time"]
-        self._position_x = values["position_x"]
-        self._position_y = values["position_y"]
-        self._attitude = values["attitude"]
-        self._velocity_x = values["velocity_x"]
-        self._velocity_y = values["velocity_y"]
-        self._rate = values["rate"]
-        self._attach_point = values["attach_point"]
-        self._reference_x = values["reference_x"]
-        self.disturbance_torque = values["disturbance_torque"]
-        self._noise = noise
-        self._update_outputs()

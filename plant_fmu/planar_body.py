@@ -1,0 +1,258 @@
+r"""The planar rigid body on a tether that the laboratory vehicle and the orbiting subsatellite share.
+
+State
+-----
+Six numbers, the mass center :math:`(X, Y)`, the body angle :math:`q` and their
+rates, integrated by classic fourth-order Runge-Kutta in equal substeps of at
+most ``max_step``:
+
+.. math::
+
+    n = \max\left(1, \left\lceil \frac{h}{h_{max}} (1 - 10^{-9}) \right\rceil\right), \quad
+    n \le 1000 \text{ (else refused)},
+
+    k_1 = f(t, y), \; k_2 = f(t + \tfrac{h}{2n}, y + \tfrac{h}{2n} k_1), \;
+    k_3 = f(t + \tfrac{h}{2n}, y + \tfrac{h}{2n} k_2), \; k_4 = f(t + \tfrac{h}{n}, y + \tfrac{h}{n} k_3),
+
+    y \leftarrow y + \tfrac{h}{6n}\,(k_1 + 2(k_2 + k_3) + k_4)
+
+with the attach point held over the step and the disturbance torque over each
+substep.  A model (:mod:`plant_fmu.vehicle`, :mod:`plant_fmu.orbital`) gives
+its right-hand side, its initial state and its outputs; this module holds the
+loop, the substep plan, the saved state and the checks, so the two cannot
+drift apart.  A step or a restored state whose results would not be finite is
+refused before the model changes (:class:`fmu_runtime.errors.ResultError`).
+"""
+
+import math
+
+from fmu_runtime.errors import (
+    ParameterError,
+    require_finite,
+    require_finite_input,
+    require_model_tag,
+    require_step_size,
+)
+from plant_fmu.noise import GaussianNoise
+
+__all__ = ["MAX_SUBSTEPS", "SUBSTEP_ROUNDING_TOLERANCE", "PlanarBody", "substep_count"]
+
+# step_size / max_step is allowed to exceed an integer by this relative
+# round-off before another substep is added (0.15 / 0.05 = 3.0000000000000004).
+SUBSTEP_ROUNDING_TOLERANCE = 1e-9
+# At most this many RK4 substeps per step (about 5 ms of work): a max_step far below the step
+# would run for hours, for no accuracy the 0.30 Hz mode needs (0.05 s already gives 1e-9).
+MAX_SUBSTEPS = 1000
+
+
+def substep_count(step_size, max_step):
+    """Return the number of equal RK4 substeps of at most ``max_step`` [s] for ``step_size`` [s].
+
+    ``ceil(step_size / max_step)``, except that a ratio exceeding an integer by
+    round-off only (relative 1e-9) does not add a substep.
+
+    Raises
+    ------
+    ParameterError
+        If the step needs more than :data:`MAX_SUBSTEPS` substeps.
+    """
+    ratio = step_size / max_step
+    count = max(1, math.ceil(ratio * (1.0 - SUBSTEP_ROUNDING_TOLERANCE)))
+    if count > MAX_SUBSTEPS:
+        raise ParameterError(f"max_step {max_step!r} s would split the {step_size!r} s step into "
+                             f"{count} RK4 substeps, more than {MAX_SUBSTEPS}; use a max_step of at least "
+                             f"{step_size / MAX_SUBSTEPS:g} s")
+    return count
+
+
+def _attribute_setter(names):
+    """``store(obj, values)``: ``obj.<name> = value`` for each of ``names``, as one unpacking.
+
+    Generated, as :mod:`dataclasses` generates ``__init__``: a step stores a dozen outputs, and one
+    unpacking costs half of ``obj.__dict__.update(zip(names, values))``.
+    """
+    if not all(name.isidentifier() for name in names):
+        raise ValueError(f"outputs must be identifiers, got {names!r}")
+    namespace = {}
+    exec(f"def store(obj, values):\n    {''.join(f'obj.{name}, ' for name in names)}= values\n", namespace)
+    return namespace["store"]
+
+
+class PlanarBody:
+    """A tethered planar rigid body driven by the attach-point position; subclassed by each model.
+
+    A subclass sets ``MODEL_NAME``, ``ANGLE`` (the name of its body angle in
+    the saved state) and ``OUTPUTS`` (``(name, unit)`` of its Real outputs),
+    and implements
+
+    * ``_build_dynamics()``: the right-hand side
+      ``f(time, x, y, q, vx, vy, w, lever, disturbance)`` whose first three
+      results are the accelerations, ``lever`` being ``attach_point + cm_offset``;
+    * ``_initial_state(attach_point)``: ``(x, y, q, vx, vy, w)`` at time 0;
+    * ``_outputs(time, x, y, q, vx, vy, w, attach_point, reference_x, disturbance)``:
+      the values of ``OUTPUTS``, in order (the first is the tether tension).
+
+    Its parameters have ``validate()``, ``cm_offset``, ``max_step``,
+    ``disturbance_torque_psd`` and ``seed``.
+
+    Attributes
+    ----------
+    time : float
+        Model time at the end of the last step [s].
+    disturbance_torque : float
+        Random disturbance torque applied over the last substep [N m].
+    slack : bool
+        True when the tether carries no tension.
+    """
+
+    MODEL_NAME = None
+    ANGLE = None
+    OUTPUTS = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # the saved state's numbers: key -> attribute, in the order of get_state
+        cls._state_fields = (("time", "time"), ("position_x", "_position_x"), ("position_y", "_position_y"),
+                             (cls.ANGLE, "_angle"), ("velocity_x", "_velocity_x"), ("velocity_y", "_velocity_y"),
+                             ("rate", "_rate"), ("attach_point", "_attach_point"), ("reference_x", "_reference_x"),
+                             ("disturbance_torque", "disturbance_torque"))
+        cls._store_outputs = _attribute_setter(tuple(name for name, _ in cls.OUTPUTS))
+
+    def __init__(self, parameters, attach_point=0.0):
+        parameters.validate()
+        self.parameters = parameters
+        self._dynamics = self._build_dynamics()
+        self.initialize(attach_point)
+
+    def initialize(self, attach_point=0.0):
+        """Reset to the initial state for attach-point position ``attach_point`` [m] and re-seed the disturbance.
+
+        Raises
+        ------
+        InputError
+            If ``attach_point`` is not finite.
+        ResultError
+            If the initial outputs would not be finite (an attach point or parameters too extreme).
+        """
+        attach_point = require_finite_input("attach_point", attach_point, "m")
+        px, py, q, vx, vy, w = self._initial_state(attach_point)
+        self._commit(0.0, px, py, q, vx, vy, w, attach_point, px, 0.0, GaussianNoise(self.parameters.seed))
+
+    def _commit(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance, noise):
+        """Compute the outputs of a state, then make it the model's."""
+        outputs = self._outputs(time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance)
+        self._position_x, self._position_y, self._angle = px, py, q
+        self._velocity_x, self._velocity_y, self._rate = vx, vy, w
+        self._attach_point, self._reference_x = attach_point, reference_x
+        self.disturbance_torque = disturbance
+        self._noise = noise
+        self.time = time
+        self._store_outputs(outputs)
+        self.slack = outputs[0] == 0.0
+
+    def substep_count(self, step_size):
+        """Return the number of RK4 substeps for ``step_size`` [s] (:func:`substep_count` with ``max_step``)."""
+        return substep_count(step_size, self.parameters.max_step)
+
+    def step(self, time, step_size, attach_point):
+        """Advance from ``time`` by ``step_size`` [s] with the attach point ``attach_point`` [m] held.
+
+        Raises
+        ------
+        InputError
+            If an input is not finite or ``step_size`` is not positive.
+        ParameterError
+            If the step needs more than :data:`MAX_SUBSTEPS` substeps of ``max_step``.
+        ResultError
+            If a result would not be finite; the model is left as it was.
+        """
+        time = require_finite_input("time", time, "s")
+        step_size = require_step_size(step_size)
+        attach_point = require_finite_input("attach_point", attach_point, "m")
+        count = substep_count(step_size, self.parameters.max_step)
+        h = step_size / count
+        half_h, sixth_h = 0.5 * h, h / 6.0
+        lever = attach_point + self.parameters.cm_offset
+        psd = self.parameters.disturbance_torque_psd
+        disturbance_rms = math.sqrt(psd / h)  # a white torque of intensity S held over h has variance S / h
+        noise = self._noise
+        normal = noise.normal
+        f = self._dynamics
+        disturbance = 0.0
+        px, py, q = self._position_x, self._position_y, self._angle
+        vx, vy, w = self._velocity_x, self._velocity_y, self._rate
+        for index in range(count):
+            t = time + index * h
+            t_half = t + half_h
+            if psd > 0.0:
+                disturbance = disturbance_rms * normal()
+            a1x, a1y, a1w = f(t, px, py, q, vx, vy, w, lever, disturbance)[:3]
+            vx2, vy2, w2 = vx + half_h * a1x, vy + half_h * a1y, w + half_h * a1w
+            a2x, a2y, a2w = f(t_half, px + half_h * vx, py + half_h * vy, q + half_h * w, vx2, vy2, w2,
+                              lever, disturbance)[:3]
+            vx3, vy3, w3 = vx + half_h * a2x, vy + half_h * a2y, w + half_h * a2w
+            a3x, a3y, a3w = f(t_half, px + half_h * vx2, py + half_h * vy2, q + half_h * w2, vx3, vy3, w3,
+                              lever, disturbance)[:3]
+            vx4, vy4, w4 = vx + h * a3x, vy + h * a3y, w + h * a3w
+            a4x, a4y, a4w = f(t + h, px + h * vx3, py + h * vy3, q + h * w3, vx4, vy4, w4, lever, disturbance)[:3]
+            px += sixth_h * (vx + 2.0 * (vx2 + vx3) + vx4)
+            py += sixth_h * (vy + 2.0 * (vy2 + vy3) + vy4)
+            q += sixth_h * (w + 2.0 * (w2 + w3) + w4)
+            vx += sixth_h * (a1x + 2.0 * (a2x + a3x) + a4x)
+            vy += sixth_h * (a1y + 2.0 * (a2y + a3y) + a4y)
+            w += sixth_h * (a1w + 2.0 * (a2w + a3w) + a4w)
+        self._commit(time + step_size, px, py, q, vx, vy, w, attach_point, self._reference_x, disturbance, noise)
+
+    def state_derivative(self, state, attach_point, disturbance_torque=0.0, time=0.0):
+        """Return the time derivative of the 6-state vector (the model's right-hand side).
+
+        Parameters
+        ----------
+        state : sequence of float
+            ``(X, Y, q, dX/dt, dY/dt, dq/dt)`` as :meth:`state_vector` [m, m, rad, m/s, m/s, rad/s].
+        attach_point : float
+            Attach-point position r [m].
+        disturbance_torque : float, optional
+            Random disturbance torque [N m].
+        time : float, optional
+            Time [s] (the orbit's reference and turntable follow it).
+
+        Returns
+        -------
+        tuple of float
+            ``(dX/dt, dY/dt, dq/dt, d2X/dt2, d2Y/dt2, d2q/dt2)``.
+        """
+        position_x, position_y, angle, velocity_x, velocity_y, rate = (float(v) for v in state)
+        lever = float(attach_point) + self.parameters.cm_offset
+        ax, ay, alpha = self._dynamics(float(time), position_x, position_y, angle, velocity_x, velocity_y, rate,
+                                       lever, float(disturbance_torque))[:3]
+        return (velocity_x, velocity_y, rate, ax, ay, alpha)
+
+    def state_vector(self):
+        """Return ``(X, Y, q, dX/dt, dY/dt, dq/dt)``, X and Y from the tether's anchor."""
+        return (self._position_x, self._position_y, self._angle, self._velocity_x, self._velocity_y, self._rate)
+
+    def get_state(self):
+        """Return the complete model state as a JSON-serializable dict."""
+        state = {"model": self.MODEL_NAME}
+        state.update((key, getattr(self, attribute)) for key, attribute in self._state_fields)
+        state["noise"] = self._noise.get_state()
+        return state
+
+    def set_state(self, state):
+        """Restore a state produced by :meth:`get_state` of a model with the same parameters.
+
+        Raises
+        ------
+        ParameterError
+            If the state comes from another model or holds non-finite numbers.
+        ResultError
+            If the outputs of the state would not be finite (e.g. a position of -1e308 m).
+        """
+        require_model_tag(state, self.MODEL_NAME)
+        values = {key: require_finite(f"state {key}", state[key]) for key, _ in self._state_fields}
+        noise = GaussianNoise(self.parameters.seed)
+        noise.set_state(state["noise"])
+        self._commit(values["time"], values["position_x"], values["position_y"], values[self.ANGLE],
+                     values["velocity_x"], values["velocity_y"], values["rate"], values["attach_point"],
+                     values["reference_x"], values["disturbance_torque"], noise)

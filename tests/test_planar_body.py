@@ -1,0 +1,111 @@
+"""The planar body (plant_fmu.planar_body) that the laboratory vehicle and the orbit share.
+
+Known answers: the substep plan (ceil with a round-off tolerance, capped at MAX_SUBSTEPS) refused alike by
+both models; the saved state's fields, derived from one declaration; and the last row of runs of both
+models recorded from the code before the two models shared this module (float.hex, bit for bit).
+"""
+import math
+
+import pytest
+
+from fmu_runtime.errors import ParameterError
+from plant_fmu import planar_body
+from plant_fmu.orbital import OrbitalSubsatellite
+from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters
+from plant_fmu.vehicle import AirBearingVehicle, AirBearingVehicleParameters
+
+MODELS = {"vehicle": (AirBearingVehicle, AirBearingVehicleParameters),
+          "orbital": (OrbitalSubsatellite, OrbitalSubsatelliteParameters)}
+COMMON_OUTPUTS = ("time", "attitude", "rate", "tension", "torque", "x", "y", "tether_angle", "slack",
+                  "disturbance_torque")
+ORBIT_OUTPUTS = COMMON_OUTPUTS + ("pitch", "reference_angle", "gravity_gradient_torque", "line_of_action_angle",
+                                  "moment_arm", "stretch")
+
+# The last of 400 (vehicle) or 300 (orbit) steps of `run` below, outputs then state_vector(), recorded from
+# the models as they were before plant_fmu.planar_body (main at a38e0ac).
+RECORDED = {
+    ("vehicle", (("disturbance_torque_psd", 1e-6), ("seed", 7)), 0.15): [
+        '0x1.dffffffffffc9p+5', '0x1.f96e85db3afbcp-5', '0x1.b9a2456835185p-12', '0x1.2407ce5fd4c02p-2',
+        '-0x1.bfd1937cad4c5p-13', '-0x1.8e7afb1d70000p-15', '-0x1.22f889c224f5ap-10', '-0x1.b0d0b44888112p-11',
+        '0x0.0p+0', '-0x1.1f0cbb4e5a885p-10', '0x1.20330fbf142a3p+1', '-0x1.22f889c224f5ap-10',
+        '0x1.f96e85db3afbcp-5', '-0x1.9ea50e7a6f9dep-19', '0x1.fb14b0368fc33p-16', '0x1.b9a2456835185p-12'],
+    ("vehicle", (("attach_arm", 0.05), ("initial_rate", 1e-3)), 0.013): [
+        '0x1.4ccccccccccaap+2', '0x1.8b1ba66656f71p-8', '0x1.1d8d4ed056c00p-10', '0x1.23f519231ea96p-2',
+        '-0x1.4203db457ceb5p-12', '-0x1.bacc745480000p-18', '-0x1.8ba9256d7e531p-14', '-0x1.0ad83257f3ea2p-11',
+        '0x0.0p+0', '0x0.0p+0', '0x1.269acd3ed3aacp+1', '-0x1.8ba9256d7e531p-14', '0x1.8b1ba66656f71p-8',
+        '-0x1.7600246400907p-18', '-0x1.2f1249d12c3d4p-19', '0x1.1d8d4ed056c00p-10'],
+    ("orbital", (("disturbance_torque_psd", 1e-8), ("seed", 3), ("disturbance_torque", 1e-5)), 0.5): [
+        '0x1.2c00000000000p+7', '0x1.d62ccb194975fp-2', '0x1.a909e1aef2c2dp-8', '0x1.a49bde90beebdp-2',
+        '0x1.d270f215dbde8p-15', '0x1.1211989000000p-14', '-0x1.3fe77149181dcp-13', '-0x1.26faeac7596dcp-27',
+        '0x0.0p+0', '-0x1.b4932bc5c353ap-12', '0x1.d62ccb194975fp-2', '0x0.0p+0', '-0x1.ce1e5a67b0cc5p-19',
+        '-0x1.d62ccbacc6eb5p-2', '0x1.1be53ca16d087p-13', '0x1.0d9c681a30000p-6', '0x1.f4010eb51eeebp+10',
+        '-0x1.3fe77149181dcp-13', '0x1.d62ccb194975fp-2', '-0x1.03574bb765f91p-17', '-0x1.0460c2ed0f81fp-21',
+        '0x1.a909e1aef2c2dp-8'],
+    ("orbital", (("tether_damping", 5.0), ("attach_arm", 0.05)), 0.15): [
+        '0x1.67fffffffffddp+5', '0x1.ba2c37d713e92p-6', '0x1.16034c5f904dbp-11', '0x1.a4a7f98e7713fp-2',
+        '-0x1.021690030f252p-11', '-0x1.d295108000000p-17', '-0x1.587afc0878747p-14', '-0x1.57b497cad9ab8p-21',
+        '0x0.0p+0', '0x0.0p+0', '0x1.ba2c37d713e92p-6', '0x0.0p+0', '-0x1.f607599b75f43p-23',
+        '-0x1.ba2ee740437edp-6', '-0x1.3a21874526560p-10', '0x1.0da5b7f230000p-6', '0x1.f404409da3c55p+10',
+        '-0x1.587afc0878747p-14', '0x1.ba2c37d713e92p-6', '-0x1.4d4364d789ef1p-19', '0x1.fe45392078d81p-27',
+        '0x1.16034c5f904dbp-11'],
+    ("orbital", (("inertial_pointing", True), ("turntable", True)), 3.0): [
+        '0x1.c200000000000p+9', '0x1.054c07ae0f27fp+0', '-0x1.fbb2ead021767p-8', '0x1.a48a4663cc669p-2',
+        '0x1.0ff9477e59b50p-15', '0x1.05032dd000000p-13', '-0x1.f11f501bca1e3p-12', '-0x1.a8483f675a176p-23',
+        '0x0.0p+0', '0x0.0p+0', '-0x1.0896cc47793aep-5', '-0x1.0d90be104af1cp+0', '0x1.2c57c4d5457c6p-22',
+        '-0x1.054c0afe9fa6cp+0', '0x1.4b1f843cc7444p-14', '0x1.0d9120eb40000p-6', '0x1.f4010fad13b1cp+10',
+        '-0x1.f11f501bca1e3p-12', '-0x1.0896cc47793aep-5', '-0x1.33794b1b4e258p-19', '0x1.dc6d2ff2bc6fbp-20',
+        '-0x1.2430090acf28bp-7'],
+}
+
+
+def run(model, steps, step_size, outputs):
+    """Drive ``model`` with a slow sine of the attach point; the last row, outputs then the state vector."""
+    for index in range(steps):
+        model.step(model.time, step_size, 1e-3 * math.sin(0.01 * index) - 0.6e-3)
+    return [float(getattr(model, name)).hex() for name in outputs] + [v.hex() for v in model.state_vector()]
+
+
+@pytest.mark.parametrize("key", RECORDED, ids=lambda key: f"{key[0]}-{dict(key[1])}-{key[2]}")
+def test_runs_are_bit_for_bit_those_before_the_shared_body(key):
+    name, changes, step_size = key
+    model_class, parameters = MODELS[name]
+    model = model_class(parameters(**dict(changes)), attach_point=-0.5e-3)
+    steps, outputs = (400, COMMON_OUTPUTS) if name == "vehicle" else (300, ORBIT_OUTPUTS)
+    assert run(model, steps, step_size, outputs) == RECORDED[key]
+
+
+@pytest.mark.parametrize(("step_size", "max_step", "expected"),
+                         [(0.05, 0.05, 1), (0.15, 0.05, 3), (0.0500001, 0.05, 2), (1e-9, 0.05, 1), (50.0, 0.05, 1000),
+                          (1000.0, 1.0, 1000)])
+def test_substep_plan(step_size, max_step, expected):
+    assert planar_body.substep_count(step_size, max_step) == expected
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_both_models_refuse_a_plan_beyond_the_cap_and_stay_as_they_were(name):
+    model_class, parameters = MODELS[name]
+    model = model_class(parameters(max_step=1e-7))
+    before = model.get_state()
+    with pytest.raises(ParameterError, match=r"max_step 1e-07 s would split the 0.05 s step into 500000 RK4 substeps"):
+        model.step(0.0, 0.05, 0.0)
+    assert model.get_state() == before
+    model.step(0.0, 1e-4, 0.0)  # 1000 substeps: the cap itself is allowed
+    assert model.time == 1e-4
+
+
+@pytest.mark.parametrize(("name", "angle"), [("vehicle", "attitude"), ("orbital", "pitch")])
+def test_the_saved_state_has_the_declared_fields_and_refuses_a_non_finite_one(name, angle):
+    model_class, _ = MODELS[name]
+    model = model_class()
+    model.step(0.0, 0.05, 1e-4)
+    state = model.get_state()
+    assert list(state) == ["model", "time", "position_x", "position_y", angle, "velocity_x", "velocity_y", "rate",
+                           "attach_point", "reference_x", "disturbance_torque", "noise"]
+    other = model_class()
+    other.set_state(state)
+    assert other.get_state() == state
+    for key in list(state)[1:-1]:
+        broken = dict(state, **{key: math.nan})
+        with pytest.raises(ParameterError, match=f"state {key} must be finite, got nan"):
+            other.set_state(broken)
+        assert other.get_state() == state
