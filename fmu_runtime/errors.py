@@ -8,6 +8,10 @@ wrong with it, e.g. ``mass must be positive and finite, got -1.0 kg``.
 import math
 import numbers
 
+__all__ = ["InputError", "ParameterError", "ResultError", "require_finite", "require_finite_input",
+           "require_finite_result", "require_finite_results", "require_model_tag", "require_non_negative",
+           "require_positive", "require_seed", "require_step_size"]
+
 
 class ParameterError(ValueError):
     """A model parameter (or a restored state) is outside its physical domain."""
@@ -117,3 +121,15 @@ def require_model_tag(state, model_name):
     if not isinstance(state, dict) or state.get("model") != model_name:
         found = state.get("model") if isinstance(state, dict) else type(state).__name__
         raise ParameterError(f"state must come from {model_name}, got {found!r}")
+
+
+def require_finite_results(names, values):
+    """Raise ResultError naming the first of ``values`` that is NaN or infinite; ``names`` are ``(name, unit)``.
+
+    One C call tests them all (the hypotenuse is finite when every value is, and its overflow only sends
+    the values to the test one by one), because a model runs this on every step.
+    """
+    if math.isfinite(math.hypot(*values)):
+        return
+    for (name, unit), value in zip(names, values):
+        require_finite_result(name, value, unit)

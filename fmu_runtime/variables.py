@@ -67,8 +67,9 @@ def real_input(name, start, unit, description):
     return Variable(name, "Real", "input", "continuous", description, start, unit)
 
 
-def real_output(name, unit, description, variability="continuous"):
-    return Variable(name, "Real", "output", variability, description, None, unit, "calculated")
+def real_output(name, unit, description, variability="continuous", min=None, max=None):
+    """An output computed in ``doStep``; ``min``/``max`` are bounds the model guarantees."""
+    return Variable(name, "Real", "output", variability, description, None, unit, "calculated", min, max)
 
 
 def boolean_output(name, description):

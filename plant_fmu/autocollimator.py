@@ -37,18 +37,23 @@ range and :math:`y = \pm\theta_r + \sigma n` (saturated) beyond it.
 
 import math
 from dataclasses import dataclass
+from math import isfinite
 
 from fmu_runtime.errors import (
+    ParameterError,
     require_finite,
     require_finite_input,
+    require_finite_result,
     require_model_tag,
     require_non_negative,
     require_positive,
     require_seed,
     require_step_size,
 )
-from plant_fmu.noise import GaussianNoise
+from plant_fmu.noise import LARGEST_NORMAL, GaussianNoise
 from fmu_runtime.units import ARCSEC
+
+__all__ = ["DEGREE", "Autocollimator", "AutocollimatorParameters"]
 
 DEGREE = math.pi / 180.0
 
@@ -77,10 +82,19 @@ class AutocollimatorParameters:
 
     def validate(self):
         """Raise ParameterError if any parameter is outside its domain."""
-        require_positive("focal_length", self.focal_length, "m")
-        require_positive("dynamic_range", self.dynamic_range, "rad")
-        require_non_negative("noise_rms", self.noise_rms, "rad")
+        focal_length = require_positive("focal_length", self.focal_length, "m")
+        dynamic_range = require_positive("dynamic_range", self.dynamic_range, "rad")
+        noise_rms = require_non_negative("noise_rms", self.noise_rms, "rad")
         require_seed(self.seed)
+        # every output of every step is then finite, whatever the (finite) attitude: the signal is in
+        # [-1, 1] and no normal variate is larger than LARGEST_NORMAL
+        half_height = 2.0 * focal_length * dynamic_range
+        if not (0.0 < half_height < math.inf):
+            raise ParameterError(f"the spot half-height 2 focal_length dynamic_range must be positive and finite, "
+                                 f"got {half_height!r} m")
+        if not math.isfinite(dynamic_range + LARGEST_NORMAL * noise_rms):
+            raise ParameterError(f"noise_rms {noise_rms!r} rad with dynamic_range {dynamic_range!r} rad could give "
+                                 "an infinite measurement")
 
     @property
     def spot_half_height(self):
@@ -160,12 +174,18 @@ class Autocollimator:
         ------
         InputError
             If an input is not finite or ``step_size`` is not positive.
+        ResultError
+            If the time at the end of the step would not be finite (every other output is, see
+            :meth:`AutocollimatorParameters.validate`).
         """
         time = require_finite_input("time", time, "s")
         step_size = require_step_size(step_size)
         attitude = require_finite_input("attitude", attitude, "rad")
+        end = time + step_size
+        if not isfinite(end):  # checked before the draw: a refused step leaves the generator where it was
+            require_finite_result("time", end, "s")
         self._measure(attitude)
-        self.time = time + step_size
+        self.time = end
 
     def _measure(self, attitude):
         self._set_optics(attitude)

@@ -23,11 +23,15 @@ import math
 
 from fmu_runtime.errors import ParameterError, require_model_tag, require_seed
 
+__all__ = ["LARGEST_NORMAL", "GaussianNoise", "splitmix64"]
+
 UINT64_MASK = 0xFFFFFFFFFFFFFFFF
 TWO_PI = 2.0 * math.pi
 # 2**-53 turns the top 53 bits of a 64-bit word into a float in [0, 1)
 # with every value exactly representable.
 UNIT_INTERVAL_SCALE = 2.0**-53
+# No normal variate is larger in size: 1 - u >= 2**-53, so sqrt(-2 ln(1 - u)) <= sqrt(106 ln 2) = 8.57.
+LARGEST_NORMAL = 9.0
 
 
 def splitmix64(state):
@@ -115,6 +119,14 @@ class GaussianNoise:
         self._has_spare = True
         return radius * math.cos(angle)
 
+    def mark(self):
+        """Return the generator's position, for :meth:`rewind` (cheaper than :meth:`get_state`)."""
+        return self._s0, self._s1, self._s2, self._s3, self._spare, self._has_spare
+
+    def rewind(self, mark):
+        """Go back to a position of :meth:`mark`: the draws since are made again, bit for bit."""
+        self._s0, self._s1, self._s2, self._s3, self._spare, self._has_spare = mark
+
     def get_state(self):
         """Return the complete generator state as a JSON-serializable dict."""
         return {
@@ -130,9 +142,10 @@ class GaussianNoise:
         Raises
         ------
         ParameterError
-            If the state does not come from a GaussianNoise, or its words are
+            If the state does not come from a GaussianNoise, its words are
             not four integers in [0, 2**64) that are not all zero (the
-            all-zero state is a fixed point of xoshiro256**).
+            all-zero state is a fixed point of xoshiro256**), or its spare is
+            not finite and below :data:`LARGEST_NORMAL` in size.
         """
         require_model_tag(state, "GaussianNoise")
         words = state["words"]
@@ -149,8 +162,8 @@ class GaussianNoise:
                 f"state words must be four 64-bit unsigned integers, not all zero, got {words!r}"
             )
         spare = float(state["spare"])
-        if not math.isfinite(spare):
-            raise ParameterError(f"state spare must be finite, got {spare!r}")
+        if not abs(spare) < LARGEST_NORMAL:  # also refuses NaN
+            raise ParameterError(f"state spare must be a normal variate, below {LARGEST_NORMAL} in size, got {spare!r}")
         self._s0, self._s1, self._s2, self._s3 = words
         self._spare = spare
         self._has_spare = bool(state["has_spare"])

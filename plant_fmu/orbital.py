@@ -88,7 +88,8 @@ __all__ = ["OrbitalSubsatellite"]
 class OrbitalSubsatellite(PlanarBody):
     """Tethered subsatellite below a station in a circular orbit, driven by the attach-point position.
 
-    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state) whose angle is the pitch phi.
+    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state)
+    whose angle is the pitch phi.
 
     Parameters
     ----------

@@ -9,7 +9,7 @@ most ``max_step``:
 .. math::
 
     n = \max\left(1, \left\lceil \frac{h}{h_{max}} (1 - 10^{-9}) \right\rceil\right), \quad
-    n \le 1000 \text{ (else refused)},
+    n \le \max(1000,\; 20000\,\mathrm{s^{-1}}\, h) \text{ and } n \le 10^7 \text{ (else refused)},
 
     k_1 = f(t, y), \; k_2 = f(t + \tfrac{h}{2n}, y + \tfrac{h}{2n} k_1), \;
     k_3 = f(t + \tfrac{h}{2n}, y + \tfrac{h}{2n} k_2), \; k_4 = f(t + \tfrac{h}{n}, y + \tfrac{h}{n} k_3),
@@ -25,24 +25,31 @@ refused before the model changes (:class:`fmu_runtime.errors.ResultError`).
 """
 
 import math
+from math import hypot, isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
     require_finite,
     require_finite_input,
+    require_finite_results,
     require_model_tag,
     require_step_size,
 )
 from plant_fmu.noise import GaussianNoise
 
-__all__ = ["MAX_SUBSTEPS", "SUBSTEP_ROUNDING_TOLERANCE", "PlanarBody", "substep_count"]
+__all__ = ["LARGEST_PLAN", "MAX_SUBSTEPS", "SUBSTEPS_PER_SECOND", "SUBSTEP_ROUNDING_TOLERANCE", "PlanarBody",
+           "substep_count"]
 
 # step_size / max_step is allowed to exceed an integer by this relative
 # round-off before another substep is added (0.15 / 0.05 = 3.0000000000000004).
 SUBSTEP_ROUNDING_TOLERANCE = 1e-9
-# At most this many RK4 substeps per step (about 5 ms of work): a max_step far below the step
-# would run for hours, for no accuracy the 0.30 Hz mode needs (0.05 s already gives 1e-9).
+# A step may take this many RK4 substeps (about 5 ms of work), a longer step this many per second of it
+# (a substep of 50 us): a max_step far below the step would run for hours, for no accuracy the 0.30 Hz
+# mode needs (0.05 s already gives 1e-9), while a long step costs what the time it covers costs.
 MAX_SUBSTEPS = 1000
+SUBSTEPS_PER_SECOND = 20000
+# and no step more than this many (about a minute of work: 5.8 days at the default 0.05 s)
+LARGEST_PLAN = 10**7
 
 
 def substep_count(step_size, max_step):
@@ -54,15 +61,19 @@ def substep_count(step_size, max_step):
     Raises
     ------
     ParameterError
-        If the step needs more than :data:`MAX_SUBSTEPS` substeps.
+        If the step needs more than ``max(MAX_SUBSTEPS, SUBSTEPS_PER_SECOND * step_size)``
+        substeps, or more than ``LARGEST_PLAN``.
     """
-    ratio = step_size / max_step
-    count = max(1, math.ceil(ratio * (1.0 - SUBSTEP_ROUNDING_TOLERANCE)))
-    if count > MAX_SUBSTEPS:
+    scaled = step_size / max_step * (1.0 - SUBSTEP_ROUNDING_TOLERANCE)
+    if scaled <= MAX_SUBSTEPS:  # every step of a usual plan: no limit to compute
+        return max(1, math.ceil(scaled))
+    limit = max(MAX_SUBSTEPS, int(min(SUBSTEPS_PER_SECOND * step_size, LARGEST_PLAN)))
+    if not scaled <= limit:
+        count = math.ceil(scaled) if scaled < 1e15 else f"{scaled:.3g}"
         raise ParameterError(f"max_step {max_step!r} s would split the {step_size!r} s step into "
-                             f"{count} RK4 substeps, more than {MAX_SUBSTEPS}; use a max_step of at least "
-                             f"{step_size / MAX_SUBSTEPS:g} s")
-    return count
+                             f"{count} RK4 substeps, more than {limit}; use a max_step of at least "
+                             f"{step_size / limit:g} s" + ("" if limit < LARGEST_PLAN else " or shorter steps"))
+    return math.ceil(scaled)
 
 
 def _attribute_setter(names):
@@ -117,6 +128,8 @@ class PlanarBody:
                              ("rate", "_rate"), ("attach_point", "_attach_point"), ("reference_x", "_reference_x"),
                              ("disturbance_torque", "disturbance_torque"))
         cls._store_outputs = _attribute_setter(tuple(name for name, _ in cls.OUTPUTS))
+        # what a commit checks: the outputs, the two velocities no output shows, the time
+        cls._checked = tuple(cls.OUTPUTS) + (("velocity_x", "m/s"), ("velocity_y", "m/s"), ("time", "s"))
 
     def __init__(self, parameters, attach_point=0.0):
         parameters.validate()
@@ -139,8 +152,16 @@ class PlanarBody:
         self._commit(0.0, px, py, q, vx, vy, w, attach_point, px, 0.0, GaussianNoise(self.parameters.seed))
 
     def _commit(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance, noise):
-        """Compute the outputs of a state, then make it the model's."""
+        """Compute the outputs of a state and check them, then make it the model's: a refused state changes nothing.
+
+        Raises
+        ------
+        ResultError
+            If an output, a velocity or the time would not be finite.
+        """
         outputs = self._outputs(time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance)
+        if not isfinite(hypot(*outputs) + vx + vy + time):  # one test of all, inline: it runs every step
+            require_finite_results(self._checked, outputs + (vx, vy, time))
         self._position_x, self._position_y, self._angle = px, py, q
         self._velocity_x, self._velocity_y, self._rate = vx, vy, w
         self._attach_point, self._reference_x = attach_point, reference_x
@@ -162,7 +183,7 @@ class PlanarBody:
         InputError
             If an input is not finite or ``step_size`` is not positive.
         ParameterError
-            If the step needs more than :data:`MAX_SUBSTEPS` substeps of ``max_step``.
+            If the step needs too many substeps of ``max_step`` (:func:`substep_count`).
         ResultError
             If a result would not be finite; the model is left as it was.
         """
@@ -176,6 +197,8 @@ class PlanarBody:
         psd = self.parameters.disturbance_torque_psd
         disturbance_rms = math.sqrt(psd / h)  # a white torque of intensity S held over h has variance S / h
         noise = self._noise
+        # where the generator was before this step's draws, to take them back if the step is refused
+        mark = noise.mark() if psd > 0.0 else None
         normal = noise.normal
         f = self._dynamics
         disturbance = 0.0
@@ -201,7 +224,12 @@ class PlanarBody:
             vx += sixth_h * (a1x + 2.0 * (a2x + a3x) + a4x)
             vy += sixth_h * (a1y + 2.0 * (a2y + a3y) + a4y)
             w += sixth_h * (a1w + 2.0 * (a2w + a3w) + a4w)
-        self._commit(time + step_size, px, py, q, vx, vy, w, attach_point, self._reference_x, disturbance, noise)
+        try:
+            self._commit(time + step_size, px, py, q, vx, vy, w, attach_point, self._reference_x, disturbance, noise)
+        except ValueError:
+            if mark is not None:
+                noise.rewind(mark)
+            raise
 
     def state_derivative(self, state, attach_point, disturbance_torque=0.0, time=0.0):
         """Return the time derivative of the 6-state vector (the model's right-hand side).

@@ -33,15 +33,19 @@ held over the step, integrated exactly:
 
 import math
 from dataclasses import dataclass
+from math import isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
     require_finite,
     require_finite_input,
+    require_finite_results,
     require_model_tag,
     require_positive,
     require_step_size,
 )
+
+__all__ = ["INCH", "StepperTable", "StepperTableParameters", "move_duration", "quantize_target"]
 
 INCH = 0.0254  # m, exact by definition
 
@@ -53,6 +57,9 @@ ARRIVAL_TOLERANCE = 1e-6
 # travel_limit / resolution may fall short of an integer by this relative
 # round-off and still count as that many whole steps (0.0508 / 2.54e-6).
 GRID_ROUNDING_TOLERANCE = 1e-9
+
+# the results of a step that may not be finite (name, unit), see StepperTable.step
+_CHECKED = (("velocity", "m/s"), ("time", "s"))
 
 
 @dataclass(frozen=True)
@@ -189,6 +196,8 @@ class StepperTable:
         ------
         InputError
             If an input is not finite or ``step_size`` is not positive.
+        ResultError
+            If the velocity or the time at the end of the step would not be finite; the table is left as it was.
         """
         time = require_finite_input("time", time, "s")
         step_size = require_step_size(step_size)
@@ -197,21 +206,30 @@ class StepperTable:
         start = self.position
         if p.lag_model:
             limit = p.travel_limit
-            self.saturated = abs(command) > limit
-            self.target = min(max(command, -limit), limit)
-            self.position = self.target + (start - self.target) * math.exp(-step_size / p.time_constant)
+            saturated = abs(command) > limit
+            target = min(max(command, -limit), limit)
+            position = target + (start - target) * math.exp(-step_size / p.time_constant)
         else:
-            self.target, self.saturated = quantize_target(command, p)
-            remaining = self.target - start
+            target, saturated = quantize_target(command, p)
+            remaining = target - start
             reach = p.slew_speed * step_size
             if abs(remaining) <= reach + ARRIVAL_TOLERANCE * p.resolution:
                 # Land exactly on the target so that arrival is an exact test.
-                self.position = self.target
+                position = target
             else:
-                self.position = start + math.copysign(reach, remaining)
-        self.velocity = (self.position - start) / step_size
-        self.moving = self.position != self.target
-        self.time = time + step_size
+                position = start + math.copysign(reach, remaining)
+        velocity = (position - start) / step_size
+        end = time + step_size
+        # the positions are within the travel by construction; the velocity of a landing in a step of a
+        # few subnormal seconds, and the end of a step of 1e308 s, may not be finite
+        if not isfinite(velocity + end):
+            require_finite_results(_CHECKED, (velocity, end))
+        self.position = position
+        self.velocity = velocity
+        self.target = target
+        self.saturated = saturated
+        self.moving = position != target
+        self.time = end
 
     def get_state(self):
         """Return the complete model state as a JSON-serializable dict."""

@@ -175,7 +175,8 @@ class AirBearingVehicleParameters:
 class AirBearingVehicle(PlanarBody):
     """Tethered air-bearing vehicle driven by the attach-point position.
 
-    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state) whose angle is the attitude q.
+    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state)
+    whose angle is the attitude q.
 
     Parameters
     ----------

@@ -131,6 +131,24 @@ def test_invalid_parameters_are_refused(field, value):
         Autocollimator(replace(DEFAULTS, **{field: value}))
 
 
+@pytest.mark.parametrize(("changes", "message"), [
+    (dict(focal_length=1e-200, dynamic_range=1e-200), "spot half-height"),  # underflows to 0: a division by zero
+    (dict(focal_length=1e200, dynamic_range=1e200), "spot half-height"),
+    (dict(noise_rms=1e308), "could give an infinite measurement"),
+])
+def test_parameters_whose_outputs_could_overflow_are_refused(changes, message):
+    with pytest.raises(ParameterError, match=message):
+        Autocollimator(replace(DEFAULTS, **changes))
+
+
+@pytest.mark.parametrize("attitude", [1e308, -1e308, 1e200, 5e-324])
+def test_every_finite_attitude_gives_finite_outputs(attitude):
+    sensor = Autocollimator(replace(DEFAULTS, noise_rms=1e306, dynamic_range=1.0))
+    sensor.step(0.0, 0.5, attitude)
+    assert all(math.isfinite(v) for v in (sensor.measurement, sensor.detector_signal))
+    assert -1.0 <= sensor.detector_signal <= 1.0
+
+
 def test_zero_range_message():
     with pytest.raises(ParameterError) as caught:
         replace(DEFAULTS, dynamic_range=0.0).validate()

@@ -1,13 +1,14 @@
 """Tests of the seeded Gaussian noise generator (plant_fmu.noise)."""
 
 import json
+import math
 
 import numpy as np
 import pytest
 from scipy import stats
 
 from fmu_runtime.errors import ParameterError
-from plant_fmu.noise import GaussianNoise, splitmix64
+from plant_fmu.noise import LARGEST_NORMAL, GaussianNoise, splitmix64
 
 
 def draw(generator, count):
@@ -112,3 +113,23 @@ def test_invalid_state_words_are_refused(words):
 def test_state_of_another_model_is_refused():
     with pytest.raises(ParameterError, match="GaussianNoise"):
         GaussianNoise(1).set_state({"model": "StepperTable"})
+
+
+@pytest.mark.parametrize("spare", [math.nan, math.inf, -1e308, 9.0])
+def test_a_spare_no_normal_draw_can_give_is_refused(spare):
+    """|z| <= sqrt(-2 ln 2**-53) = 8.57 for every Box-Muller pair of 53-bit uniforms (LARGEST_NORMAL is 9)."""
+    generator = GaussianNoise(1)
+    with pytest.raises(ParameterError, match="spare"):
+        generator.set_state({"model": "GaussianNoise", "words": [1, 2, 3, 4], "spare": spare, "has_spare": True})
+    assert math.sqrt(-2.0 * math.log(2.0**-53)) < LARGEST_NORMAL
+
+
+@pytest.mark.parametrize("consumed", [0, 1, 2, 5])
+def test_rewind_to_a_mark_draws_the_same_numbers_again(consumed):
+    generator = GaussianNoise(11)
+    for _ in range(consumed):
+        generator.normal()
+    mark = generator.mark()
+    first = [generator.normal() for _ in range(5)]
+    generator.rewind(mark)
+    assert [generator.normal() for _ in range(5)] == first

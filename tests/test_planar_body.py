@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from fmu_runtime.errors import ParameterError
+from fmu_runtime.errors import ParameterError, ResultError
 from plant_fmu import planar_body
 from plant_fmu.orbital import OrbitalSubsatellite
 from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters
@@ -109,3 +109,41 @@ def test_the_saved_state_has_the_declared_fields_and_refuses_a_non_finite_one(na
         with pytest.raises(ParameterError, match=f"state {key} must be finite, got nan"):
             other.set_state(broken)
         assert other.get_state() == state
+
+
+@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("attach_point", [1e200, -1e308])
+def test_a_refused_step_changes_nothing_not_even_the_disturbance_generator(name, attach_point):
+    model_class, parameters = MODELS[name]
+    model = model_class(parameters(disturbance_torque_psd=1e-6, seed=5))
+    twin = model_class(parameters(disturbance_torque_psd=1e-6, seed=5))
+    for other in (model, twin):
+        other.step(0.0, 0.15, 1e-4)
+    state = model.get_state()
+    with pytest.raises(ResultError, match=r"^\w+ would be (nan|inf|-inf) "):
+        model.step(0.15, 0.15, attach_point)
+    assert model.get_state() == state
+    model.step(0.15, 0.15, 2e-4)
+    twin.step(0.15, 0.15, 2e-4)
+    assert model.get_state() == twin.get_state()
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_a_state_whose_outputs_overflow_is_refused(name):
+    model_class, _ = MODELS[name]
+    model = model_class()
+    state = model.get_state()
+    with pytest.raises(ResultError, match="would be"):
+        model.set_state(dict(state, position_x=-1e308))
+    assert model.get_state() == state
+
+
+@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("step_size", [1e-9, 1.0, 10.0, 1000.0])
+def test_any_communication_step_is_planned_in_substeps_of_max_step(name, step_size):
+    """A long step costs the substeps of the time it covers: 1000 s at 0.05 s is 20000 of them."""
+    model_class, _ = MODELS[name]
+    model = model_class()
+    assert model.substep_count(step_size) == max(1, math.ceil(step_size / 0.05 * (1 - 1e-9)))
+    model.step(0.0, step_size, 0.0)
+    assert model.time == step_size and math.isfinite(model.attitude)

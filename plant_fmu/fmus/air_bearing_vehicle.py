@@ -1,4 +1,6 @@
 """FMU script of the AirBearingVehicle: the tethered vehicle on the tilted granite table."""
+import math
+
 from fmu_runtime.model_slave import ModelSlave
 from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import vehicle
@@ -35,11 +37,12 @@ class AirBearingVehicle(ModelSlave):
         real_input("attach_point", 0.0, "m", "Attach point r with respect to the assumed mass center [m]"),
         real_output("attitude", "rad", "Attitude q with respect to the nominal tether direction [rad]"),
         real_output("rate", "rad/s", "Attitude rate dq/dt [rad/s]"),
-        real_output("tension", "N", "Tether tension [N]"),
+        real_output("tension", "N", "Tether tension [N]", min=0.0),
         real_output("torque", "N.m", "Torque of the tether force about the mass center [N.m]"),
         real_output("x", "m", "Displacement of the mass center along the tether from equilibrium [m]"),
         real_output("y", "m", "Lateral position of the mass center [m]"),
-        real_output("tether_angle", "rad", "Angle of the tether from the nominal direction [rad]"),
+        real_output("tether_angle", "rad", "Angle of the tether from the nominal direction [rad]",
+                    min=-math.pi, max=math.pi),
         boolean_output("slack", "The tether is slack (zero tension)"),
     )
     INPUTS = ("attach_point",)

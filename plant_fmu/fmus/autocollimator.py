@@ -18,7 +18,8 @@ class Autocollimator(ModelSlave):
         real_input("attitude", 0.0, "rad", "Vehicle attitude q [rad]"),
         real_output("measurement", "rad", "Measured attitude y [rad]"),
         boolean_output("in_range", "The spot is within the linear range of the split detector"),
-        real_output("detector_signal", None, "Normalized difference of the two phototransistors [1]"),
+        real_output("detector_signal", None, "Normalized difference of the two phototransistors [1]",
+                    min=-1.0, max=1.0),
     )
     INPUTS = ("attitude",)
 

@@ -1,4 +1,6 @@
 """FMU script of the OrbitalSubsatellite: the KITE subsatellite on a 2 km tether below a station in a 250 km orbit."""
+import math
+
 from fmu_runtime.model_slave import ModelSlave
 from fmu_runtime.variables import boolean_output, calculated_parameter, parameter, real_input, real_output
 from plant_fmu import orbital, orbital_parameters
@@ -47,12 +49,13 @@ class OrbitalSubsatellite(ModelSlave):
         real_input("attach_point", 0.0, "m", "Attach point r with respect to the assumed mass center [m]"),
         real_output("attitude", "rad", "Attitude error: pitch minus the reference angle [rad]"),
         real_output("rate", "rad/s", "Rate of the attitude error [rad/s]"),
-        real_output("tension", "N", "Tether tension [N]"),
+        real_output("tension", "N", "Tether tension [N]", min=0.0),
         real_output("torque", "N.m", "Torque of the tether force about the mass center [N.m]"),
         real_output("gravity_gradient_torque", "N.m", "Gravity-gradient torque on the subsatellite [N.m]"),
         real_output("pitch", "rad", "Body angle from the local vertical [rad]"),
         real_output("reference_angle", "rad", "Pointing reference from the local vertical: 0 or -n t [rad]"),
-        real_output("tether_angle", "rad", "Libration: angle of the tether from the local vertical [rad]"),
+        real_output("tether_angle", "rad", "Libration: angle of the tether from the local vertical [rad]",
+                    min=-math.pi, max=math.pi),
         real_output("line_of_action_angle", "rad", "Angle of the tether across the table's normal, 0 nominally [rad]"),
         real_output("moment_arm", "m", "Moment arm of the tether force about the mass center [m]"),
         real_output("stretch", "m", "Elastic extension of the tether [m]"),

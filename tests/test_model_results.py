@@ -1,0 +1,136 @@
+"""Finite outputs or an error: a plant FMU whose step (or initialization) would give a non-finite result says
+fmi2Error with a message naming the variable, and changes nothing; the output bounds it declares hold.
+
+Driven through fmpy's raw functions with the FMUs' logging off and on (the native layer logs an error
+whatever loggingOn is), as tests/test_fmi_semantics.py.  The models compute a step into locals, check it,
+then commit (plant_fmu.planar_body, stepper, autocollimator).
+"""
+import math
+import re
+
+import pytest
+from fmpy import read_model_description
+
+from plant_fmu.fmus.air_bearing_vehicle import AirBearingVehicle
+from plant_fmu.fmus.autocollimator import Autocollimator
+from plant_fmu.fmus.orbital_subsatellite import OrbitalSubsatellite
+from plant_fmu.fmus.stepper_table import StepperTable
+from test_fmi_semantics import ERROR, OK, Instance
+
+EXTREMES = (1e200, -1e200, 1e308, -1e308, 5e-324)
+SLAVES = {cls.__name__: cls for cls in (AirBearingVehicle, OrbitalSubsatellite, StepperTable, Autocollimator)}
+# the input each FMU reads, and whether an extreme value of it (not the subnormal) must be refused:
+# the tether's geometry overflows; the table clips its command; the sensor saturates
+PLANTS = {"AirBearingVehicle": ("attach_point", True), "OrbitalSubsatellite": ("attach_point", True),
+          "StepperTable": ("command", False), "Autocollimator": ("attitude", False)}
+REFUSAL = re.compile(r"(\w+) would be (nan|inf|-inf) ")
+
+
+def real_outputs(name):
+    return [v.name for v in SLAVES[name].VARIABLES if v.causality == "output" and v.kind == "Real"]
+
+
+def bounds(name):
+    """``{output: (min, max)}`` as the FMU declares them."""
+    return {v.name: (v.min, v.max) for v in SLAVES[name].VARIABLES
+            if v.causality == "output" and (v.min is not None or v.max is not None)}
+
+
+@pytest.fixture(params=[False, True], ids=["logging off", "logging on"])
+def logging_on(request):
+    return request.param
+
+
+@pytest.fixture
+def instances(fmu_paths, tmp_path, logging_on):
+    made = []
+
+    def make(name):
+        made.append(Instance(fmu_paths[name], tmp_path / f"{name}{len(made)}", logging_on))
+        return made[-1]
+
+    yield make
+    for instance in made:
+        instance.free()
+
+
+def outputs(instance, name):
+    return {output: instance.get_real(output) for output in real_outputs(name)}
+
+
+def assert_refused_naming_a_variable(instance, name):
+    errors = instance.errors()
+    assert len(errors) == 1, errors
+    match = REFUSAL.search(errors[0])
+    assert match, errors[0]
+    assert match.group(1) in real_outputs(name) + ["velocity_x", "velocity_y", "time"], errors[0]
+
+
+@pytest.mark.parametrize("value", EXTREMES, ids=repr)
+@pytest.mark.parametrize("name", PLANTS)
+def test_an_extreme_input_gives_finite_outputs_or_fmi2_error_and_nothing_changes(instances, name, value):
+    instance = instances(name)
+    input_name, refused = PLANTS[name]
+    assert instance.initialize() == OK
+    assert instance.step(0.0) == OK and instance.step(0.05) == OK
+    before = outputs(instance, name)
+    assert instance.set_real(input_name, value) == OK
+    status = instance.step(0.1)
+    if refused and abs(value) >= 1e200:
+        assert status == ERROR
+        assert_refused_naming_a_variable(instance, name)
+        assert outputs(instance, name) == before  # bit for bit: the model was not touched
+    else:
+        assert status == OK, instance.errors()
+        after = outputs(instance, name)
+        assert all(math.isfinite(v) for v in after.values()), after
+        for output, (low, high) in bounds(name).items():
+            assert (low is None or after[output] >= low) and (high is None or after[output] <= high), output
+
+
+@pytest.mark.parametrize("value", EXTREMES, ids=repr)
+@pytest.mark.parametrize("name", PLANTS)
+def test_an_extreme_input_at_initialization_gives_finite_outputs_or_fmi2_error(instances, name, value):
+    instance = instances(name)
+    input_name, _ = PLANTS[name]
+    assert instance.dll.fmi2SetupExperiment(instance.c, 0, 0.0, 0.0, 0, 0.0) == OK
+    assert instance.dll.fmi2EnterInitializationMode(instance.c) == OK
+    assert instance.set_real(input_name, value) == OK
+    status = instance.dll.fmi2ExitInitializationMode(instance.c)
+    if status == OK:
+        assert all(math.isfinite(v) for v in outputs(instance, name).values())
+    else:
+        assert status == ERROR
+        assert_refused_naming_a_variable(instance, name)
+    # the orbit's equilibrium at 1e200 m of attach point overflows; the laboratory's is a translation
+    assert (status == ERROR) == (name == "OrbitalSubsatellite" and abs(value) >= 1e200)
+
+
+@pytest.mark.parametrize("name", PLANTS)
+def test_a_step_ending_past_the_largest_float_is_fmi2_error_naming_the_time(instances, name):
+    """1e308 s from 1e308 s ends at inf: refused before the model changes (the noise generators included)."""
+    instance = instances(name)
+    assert instance.initialize() == OK
+    # the planar bodies refuse a step of 1e308 s already: 2e309 substeps of 0.05 s
+    first = instance.step(0.0, 1e308)
+    if name in ("AirBearingVehicle", "OrbitalSubsatellite"):
+        assert first == ERROR and "RK4 substeps" in instance.errors()[0]
+        return
+    assert first == OK
+    before = outputs(instance, name)
+    assert instance.step(1e308, 1e308) == ERROR
+    assert_refused_naming_a_variable(instance, name)
+    assert "time would be inf s" in instance.errors()[0]
+    assert outputs(instance, name) == before
+
+
+def test_the_bounds_reach_the_model_description(fmu_paths):
+    declared = {name: {v.name: (v.min, v.max) for v in SLAVES[name].VARIABLES if v.min is not None or v.max is not None}
+                for name in PLANTS}
+    for name in PLANTS:
+        written = {v.name: (None if v.min is None else float(v.min), None if v.max is None else float(v.max))
+                   for v in read_model_description(str(fmu_paths[name])).modelVariables
+                   if v.min is not None or v.max is not None}
+        assert written == declared[name], name
+    # the tension, the tether's angle (atan2), the split detector's normalized signal
+    assert all(declared[name] for name in ("AirBearingVehicle", "OrbitalSubsatellite", "Autocollimator"))
