@@ -15,7 +15,8 @@ fmi2GetXXX, fmi2SetXXX                 the attributes named in ``fmi_variables``
 fmi2DoStep                             ``do_step(time, step_size)``
 fmi2Terminate                          ``terminate()``
 fmi2Get/SetFMUstate                    ``get_fmu_state()``, ``set_fmu_state(state)``
-fmi2(De)SerializeFMUstate              ``state_to_bytes(state)``, ``state_from_bytes(bytes)``
+fmi2(De)SerializeFMUstate              ``state_to_bytes(state)``, ``state_from_bytes(bytes)``,
+                                       ``state_time(state)`` (against the header's time)
 =====================================  ==========================================================
 
 A method refuses by raising: a ``ValueError`` (the model's own errors,
@@ -26,8 +27,9 @@ fmi2Error with the exception's type and message.  Messages put on pythonfmu's
 from __future__ import annotations
 
 import json
+import math
 from operator import attrgetter
-from typing import Callable, Tuple
+from typing import Callable, Optional, Tuple
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
@@ -86,6 +88,8 @@ class ModelSlave(Fmi2Slave):
         # do_step runs these once per step: an attrgetter reads all names in one call
         cls._read_inputs = staticmethod(_tuple_getter(cls.INPUTS))
         cls._read_outputs = staticmethod(_tuple_getter(cls._outputs))
+        cls._start_inputs = {v.name: v.start if v.start is not None else _ZERO[v.kind]
+                             for v in cls.VARIABLES if v.causality == "input"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -152,12 +156,41 @@ class ModelSlave(Fmi2Slave):
         # the model refuses leaves the instance as it was
         model = None
         if state["model"] is not None:
-            model = self.make_model({name: variables[name] for name in self._parameters})
-            model.set_state(state["model"])
+            model = self._restored_model({name: variables[name] for name in self._parameters}, state["model"])
         for name, value in variables.items():
             setattr(self, name, value)
         self.model = model
         self._initializing = bool(state["initializing"])
+
+    def _restored_model(self, parameters: dict, model_state: dict):
+        """The model of a saved state: made from the state's parameters, then given the saved model state.
+
+        ``make_model`` initializes the model at the inputs it reads off the slave, and ``set_state`` then
+        replaces all that the initialization computed.  So the model is made at the inputs' start values,
+        which every valid set of parameters accepts: not at the inputs the instance holds now (after a
+        step the model refused, the very values it refused, so no earlier state could be restored), nor
+        at the state's own (finite, but perhaps too extreme to initialize at).
+        """
+        held = self._read_inputs(self)
+        self.__dict__.update(self._start_inputs)
+        try:
+            model = self.make_model(parameters)
+        finally:
+            self.__dict__.update(zip(self.INPUTS, held))
+        model.set_state(model_state)
+        return model
+
+    def state_time(self, state: dict) -> Optional[float]:
+        """The simulation time the state's model holds [s]: None before initialization (no model yet), or
+        when the model keeps no clock of its own (its state has no ``time``).
+
+        The native layer compares it with the time in a serialized state's header.  The models of this
+        project start their clock at 0 when they are made (the experiments start at 0).
+        """
+        model = state["model"]
+        if model is None or "time" not in model:
+            return None
+        return float(model["time"])
 
     def state_to_bytes(self, state: dict) -> bytes:
         document = {"fmu": type(self).__name__, "format": STATE_FORMAT, "state": state}
@@ -189,5 +222,8 @@ class ModelSlave(Fmi2Slave):
             value = variables[variable.name]
             if not isinstance(value, _TYPES[variable.kind]) or (variable.kind != "Boolean" and isinstance(value, bool)):
                 raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a {variable.kind}")
+            # the native layer lets no other value into a variable (fmi2SetReal refuses NaN and infinities)
+            if variable.kind == "Real" and not math.isfinite(value):
+                raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a finite number")
         if state["model"] is not None and not isinstance(state["model"], dict):
             raise ValueError("the FMU state's model part is not a mapping")
