@@ -10,6 +10,7 @@ finite"): the model of the state was made at the inputs the instance held, the v
 import ctypes
 import json
 import math
+import struct
 
 import pytest
 
@@ -18,7 +19,7 @@ from probe_fmu.fmus.boundary_probe import BoundaryProbe
 from test_fmi_semantics import ERROR, OK, Instance
 from test_model_results import PLANTS, real_outputs
 
-HEADER = 24  # the native layer's "FMUSTAT1", mode and time before the slave's JSON
+HEADER = 24  # the native layer's magic, mode (and length) and time before the slave's JSON
 STEP, SAVED_AT, AFTER = 0.05, 6, 12
 
 
@@ -86,7 +87,11 @@ def edited(data, edit):
     """Serialized bytes with the slave's JSON document changed by ``edit(document)``."""
     document = json.loads(data[HEADER:])
     edit(document["state"])
-    return data[:HEADER] + json.dumps(document, separators=(",", ":")).encode()
+    body = json.dumps(document, separators=(",", ":")).encode()
+    header = data[:HEADER]
+    if header[:8] == b"FMUSTAT2":  # this header carries the length of the slave's bytes after the mode
+        header = header[:12] + struct.pack("=I", len(body)) + header[16:]
+    return header + body
 
 
 @pytest.fixture(params=[False, True], ids=["logging off", "logging on"])
