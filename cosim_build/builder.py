@@ -17,8 +17,9 @@ import os
 import sys
 import zipfile
 from dataclasses import dataclass
+from decimal import Decimal
 from pathlib import Path
-from typing import Iterable, Optional, Tuple
+from typing import Callable, Iterable, Optional, Tuple
 from xml.etree import ElementTree as ET
 
 from cosim import __version__
@@ -29,8 +30,8 @@ from .model_description import model_description
 from .native import native_library
 from .private_package import package_members
 
-__all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "build_all", "build_fmu", "build_ssp", "cache_key", "default_output",
-           "kite_ssp_path", "slave_class", "write_zip"]
+__all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "STAMP", "build_all", "build_fmu", "build_ssp", "cache_key",
+           "default_output", "is_current", "kite_ssp_path", "slave_class", "with_omsimulator_annotation", "write_zip"]
 
 _HERE = Path(__file__).resolve().parent
 #: The source checkout this package runs from (an editable install), or None for an installed wheel.
@@ -42,6 +43,8 @@ SSP_NAME = "tethered_pointing.ssp"
 KITE_FOLDER = "kite_orbit"
 KITE_SSP_NAME = "kite_orbit.ssp"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+#: the namespace of OMSimulator's own SSD annotations (type org.openmodelica), as OMSimulator writes it
+OMS_NAMESPACE = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 GENERATION_TOOL = f"{TOOL} {__version__}"
 
 
@@ -121,7 +124,7 @@ def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: P
 
     A subfolder that holds a SystemStructure.ssd of its own is another system and is left out.
     """
-    ssd = (ssp_dir / "SystemStructure.ssd").read_bytes()
+    ssd = with_omsimulator_annotation((ssp_dir / "SystemStructure.ssd").read_bytes())
     files = {"SystemStructure.ssd": ssd}
     # parameter sets, and in subfolders the component-level bindings of the SSD
     for path in sorted(ssp_dir.glob("*.ssv")) + sorted(ssp_dir.glob("*/*.ssv")):
@@ -134,6 +137,45 @@ def build_ssp(fmu_paths: Iterable[Path], ssp_dir: Path = SSP_DIR, destination: P
     destination = Path(destination) if destination else ssp_dir / SSP_NAME
     write_zip(destination, files)
     return destination
+
+
+def with_omsimulator_annotation(ssd: bytes) -> bytes:
+    """The SSD with OMSimulator's annotation of its fixed-step master appended to the system.
+
+    OMSimulator (3.0) takes a system's type only from its own annotation
+    (``oms:SimulationInformation``); without one it cannot add the system and
+    aborts.  The annotation names its fixed-step (Jacobi) master ``oms-ma``
+    with the default experiment's step, which the source SSD states once, as
+    the ``baseStepSize`` of OSP's annotation of its DefaultExperiment;
+    OMSimulator reads the stop time from the DefaultExperiment itself.  SSP
+    allows vendor annotations beside each other.  ``stepSize`` and
+    ``relativeTolerance`` (required by OMSimulator's schema, unused by a
+    fixed-step master) are ``xs:decimal`` there, so they are written without
+    an exponent.
+    """
+    root = ET.fromstring(ssd)
+    closing = b"</ssd:System>"
+    (system,) = [element for element in root if element.tag.endswith("}System")]
+    # the system's Annotations element comes last in it, once
+    if ssd.count(closing) != 1 or any(element.tag.endswith("}Annotations") for element in system):
+        raise ValueError(f"SystemStructure.ssd: OMSimulator's annotation goes at the end of the system, which must "
+                         f"be the only one (one {closing.decode()}) and carry no ssd:Annotations of its own")
+    steps = [element.get("baseStepSize") for element in root.iter() if element.tag.endswith("}FixedStepAlgorithm")]
+    if len(steps) != 1 or steps[0] is None:
+        raise ValueError("SystemStructure.ssd: the DefaultExperiment must give its step once, as an OSP "
+                         "FixedStepAlgorithm baseStepSize")
+    annotation = (
+        "  <ssd:Annotations>\n"
+        '      <ssc:Annotation type="org.openmodelica">\n'
+        f'        <oms:Annotations xmlns:oms="{OMS_NAMESPACE}">\n'
+        "          <oms:SimulationInformation>\n"
+        f'            <oms:FixedStepMaster description="oms-ma" stepSize="{Decimal(steps[0]):f}" '
+        'relativeTolerance="0.0001"/>\n'
+        "          </oms:SimulationInformation>\n"
+        "        </oms:Annotations>\n"
+        "      </ssc:Annotation>\n"
+        "    </ssd:Annotations>\n  ")
+    return ssd.replace(closing, annotation.encode() + closing)
 
 
 def kite_ssp_path(ssp_path: Path) -> Path:
@@ -152,10 +194,12 @@ def cache_key() -> str:
 
     roots = [Path(importlib.import_module(name).__file__).parent
              for name in ("fmu_runtime", *sorted({s.model_package for s in FMU_SOURCES}))]
-    roots += [Path(pythonfmu.__file__).parent, SSP_DIR]
+    # the builder itself and the GUID's definition make the bytes as much as the sources do
+    roots += [Path(pythonfmu.__file__).parent, SSP_DIR, _HERE]
+    digest.update(Path(importlib.import_module("cosim.content_guid").__file__).read_bytes())
     for root in roots:
         for path in sorted(root.rglob("*")):
-            if path.is_file() and path.suffix in (".py", ".c", ".md", ".ssd", ".ssv"):
+            if path.is_file() and path.suffix in (".py", ".c", ".h", ".md", ".ssd", ".ssv"):
                 digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:16]
 
@@ -174,21 +218,66 @@ def default_output() -> Path:
     return cache / "tethered-pointing" / cache_key()
 
 
-def build_all(out: Optional[Path] = None) -> Tuple[list, Path]:
+#: Written last into ``out/fmus`` by :func:`build_all`: the sources' :func:`cache_key`, and the FMUs, the
+#: laboratory's .ssp and the KITE .ssp it wrote, in that order, with their SHA-256.
+STAMP = ".cosim-build.json"
+
+
+def _digests(out: Path, paths) -> dict:
+    return {Path(path).relative_to(out).as_posix(): hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            for path in paths}
+
+
+def _current_build(out: Path) -> Optional[Tuple[list, Path]]:
+    """(fmu paths, ssp path) of the build in ``out`` when it is one of today's sources, else None.
+
+    Read from its stamp, not from the FMU classes: importing the models to
+    name their files would cost a run more than the check itself.
+    """
+    try:
+        stamp = json.loads((out / "fmus" / STAMP).read_text(encoding="utf-8"))
+        names = list(stamp["files"])
+        if stamp != {"key": cache_key(), "files": _digests(out, [out / name for name in names])}:
+            return None
+    except (OSError, ValueError, TypeError, KeyError):
+        return None
+    return [out / name for name in names[:-2]], out / names[-2]
+
+
+def is_current(out: Optional[Path] = None) -> bool:
+    """Whether ``out`` (default :func:`default_output`) holds a build of the sources as they are now.
+
+    It does when its stamp names today's :func:`cache_key` and every file
+    still has the bytes that build wrote: a source edited since, a file
+    removed or edited by hand (an FMU patched and re-zipped) makes it stale.
+    """
+    return _current_build(Path(out) if out is not None else default_output()) is not None
+
+
+def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], None]] = None) -> Tuple[list, Path]:
     """Build the FMUs into ``out/fmus``, the laboratory's SSP and the KITE system's into ``out/ssp``.
 
     Returns (fmu paths, the laboratory's ssp path); :func:`kite_ssp_path` gives the other.
 
-    Without ``out``: :func:`default_output`; in the per-user cache a complete
-    earlier build of the same sources is returned as it is.
+    Without ``out``: :func:`default_output`. A build that :func:`is_current`
+    is returned as it is (the same sources give the same bytes); otherwise,
+    once built, ``announce`` (if given) is called with one line saying why.
     """
-    cached = out is None and CHECKOUT is None
     out = Path(out) if out is not None else default_output()
-    fmus = [out / "fmus" / f"{slave_class(source).__name__}.fmu" for source in FMU_SOURCES]
-    ssp = out / "ssp" / SSP_NAME
-    if cached and ssp.is_file() and kite_ssp_path(ssp).is_file() and all(path.is_file() for path in fmus):
-        return fmus, ssp
+    current = _current_build(out)
+    if current is not None:
+        return current
+    stamp_path = out / "fmus" / STAMP
+    why = "their sources changed since the last build" if stamp_path.exists() else "no build yet"
+    stamp_path.unlink(missing_ok=True)  # a build killed midway is never taken for current
     fmus = [build_fmu(source, out / "fmus") for source in FMU_SOURCES]
     # the two systems share the StepperTable, Autocollimator and PointingController files
-    build_ssp(fmus, SSP_DIR / KITE_FOLDER, kite_ssp_path(ssp))
-    return fmus, build_ssp(fmus, SSP_DIR, ssp)
+    kite = build_ssp(fmus, SSP_DIR / KITE_FOLDER, kite_ssp_path(out / "ssp" / SSP_NAME))
+    ssp = build_ssp(fmus, SSP_DIR, out / "ssp" / SSP_NAME)
+    stamp = {"key": cache_key(), "files": _digests(out, fmus + [ssp, kite])}
+    written = stamp_path.with_name(f"{STAMP}.{os.getpid()}.tmp")
+    written.write_text(json.dumps(stamp, indent=1), encoding="utf-8")
+    written.replace(stamp_path)
+    if announce is not None:  # after the build: a build that fails says only why it failed
+        announce(f"built the FMUs and the .ssp files into {out} ({why})")
+    return fmus, ssp
