@@ -43,7 +43,7 @@ _VARIABILITY = {v.name: v for v in Fmi2Variability}
 _INITIAL = {i.name: i for i in Fmi2Initial}
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
 _TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,)}
-STATE_FORMAT = 1
+STATE_FORMAT = 2  # 2: the state holds the time of the slave's last step
 
 
 def _tuple_getter(names: Tuple[str, ...]) -> Callable[[object], tuple]:
@@ -107,6 +107,7 @@ class ModelSlave(Fmi2Slave):
             ))
         self.model = None
         self._initializing = False
+        self._time = 0.0  # where the last step ended, or the start time: what a state's header must say
 
     def make_model(self, parameters: dict):
         raise NotImplementedError
@@ -132,9 +133,13 @@ class ModelSlave(Fmi2Slave):
         for name in self._calculated:
             setattr(self, name, getattr(self.model, name))
 
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._time = start_time
+
     def do_step(self, current_time, step_size):
         # the native layer reads the outputs off the model: nothing is copied per step
         self.model.step(current_time, step_size, *self._read_inputs(self))
+        self._time = current_time + step_size  # as the native layer adds them
         return True
 
     # FMU state: a plain dict, serialized as JSON that names its FMU (never pickle: the bytes
@@ -147,6 +152,7 @@ class ModelSlave(Fmi2Slave):
             "variables": {v.name: getattr(self, v.name) for v in self.VARIABLES},
             "model": None if self.model is None else self.model.get_state(),
             "initializing": self._initializing,
+            "time": self._time,
         }
 
     def set_fmu_state(self, state: dict) -> None:
@@ -161,6 +167,7 @@ class ModelSlave(Fmi2Slave):
             setattr(self, name, value)
         self.model = model
         self._initializing = bool(state["initializing"])
+        self._time = state["time"]
 
     def _restored_model(self, parameters: dict, model_state: dict):
         """The model of a saved state: made from the state's parameters, then given the saved model state.
@@ -181,16 +188,12 @@ class ModelSlave(Fmi2Slave):
         return model
 
     def state_time(self, state: dict) -> Optional[float]:
-        """The simulation time the state's model holds [s]: None before initialization (no model yet), or
-        when the model keeps no clock of its own (its state has no ``time``).
+        """The simulation time of the state [s]: where the slave's last step ended (or the start time), which
+        its model holds; None before initialization (no model yet).
 
-        The native layer compares it with the time in a serialized state's header.  The models of this
-        project start their clock at 0 when they are made (the experiments start at 0).
+        The native layer compares it with the time in a serialized state's header.
         """
-        model = state["model"]
-        if model is None or "time" not in model:
-            return None
-        return float(model["time"])
+        return None if state["model"] is None else state["time"]
 
     def state_to_bytes(self, state: dict) -> bytes:
         document = {"fmu": type(self).__name__, "format": STATE_FORMAT, "state": state}
@@ -212,8 +215,10 @@ class ModelSlave(Fmi2Slave):
         return state
 
     def _check_state(self, state) -> None:
-        if not isinstance(state, dict) or set(state) != {"variables", "model", "initializing"}:
-            raise ValueError("the FMU state does not have the variables, model and initializing fields")
+        if not isinstance(state, dict) or set(state) != {"variables", "model", "initializing", "time"}:
+            raise ValueError("the FMU state does not have the variables, model, initializing and time fields")
+        if type(state["time"]) is not float or not math.isfinite(state["time"]):
+            raise ValueError(f"the FMU state's time is {state['time']!r}, not a finite number")
         variables = state["variables"]
         names = {v.name for v in self.VARIABLES}
         if not isinstance(variables, dict) or set(variables) != names:

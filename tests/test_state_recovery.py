@@ -173,16 +173,24 @@ def test_a_state_with_a_value_the_model_cannot_take_is_refused_and_changes_nothi
 def test_state_time_is_the_time_the_model_holds():
     slave = AirBearingVehicle(instance_name="clock")
     assert slave.state_time(slave.get_fmu_state()) is None  # no model before initialization
+    slave.setup_experiment(10.0, None, None)
     slave.enter_initialization_mode()
     slave.exit_initialization_mode()
-    assert slave.state_time(slave.get_fmu_state()) == 0.0
+    assert slave.state_time(slave.get_fmu_state()) == 10.0  # the start time, before the first step
     for index in range(3):
-        slave.do_step(index * 0.25, 0.25)
+        slave.do_step(10.0 + index * 0.25, 0.25)
     state = slave.get_fmu_state()
-    assert slave.state_time(state) == 0.75
-    # through the serialized form, as the native layer will ask it
-    assert slave.state_time(slave.state_from_bytes(slave.state_to_bytes(state))) == 0.75
+    assert slave.state_time(state) == 10.75 == slave.model.time
+    # through the serialized form, as the native layer asks it, and restored
+    assert slave.state_time(slave.state_from_bytes(slave.state_to_bytes(state))) == 10.75
+    other = AirBearingVehicle(instance_name="restored")
+    other.set_fmu_state(state)
+    assert other.state_time(other.get_fmu_state()) == 10.75
+    # a model that keeps no clock of its own has the slave's
     probe = BoundaryProbe(instance_name="no clock")
     probe.enter_initialization_mode()
     probe.exit_initialization_mode()
-    assert probe.state_time(probe.get_fmu_state()) is None  # a model that keeps no time of its own
+    probe.do_step(0.0, 0.5)
+    assert probe.state_time(probe.get_fmu_state()) == 0.5
+    with pytest.raises(ValueError, match="time is nan"):
+        probe.state_from_bytes(probe.state_to_bytes(dict(probe.get_fmu_state(), time=math.nan)))
