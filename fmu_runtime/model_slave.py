@@ -15,7 +15,8 @@ fmi2GetXXX, fmi2SetXXX                 the attributes named in ``fmi_variables``
 fmi2DoStep                             ``do_step(time, step_size)``
 fmi2Terminate                          ``terminate()``
 fmi2Get/SetFMUstate                    ``get_fmu_state()``, ``set_fmu_state(state)``
-fmi2(De)SerializeFMUstate              ``state_to_bytes(state)``, ``state_from_bytes(bytes)``
+fmi2(De)SerializeFMUstate              ``state_to_bytes(state)``, ``state_from_bytes(bytes)``,
+                                       ``state_time(state)`` (against the header's time)
 =====================================  ==========================================================
 
 A method refuses by raising: a ``ValueError`` (the model's own errors,
@@ -26,8 +27,9 @@ fmi2Error with the exception's type and message.  Messages put on pythonfmu's
 from __future__ import annotations
 
 import json
+import math
 from operator import attrgetter
-from typing import Callable, Tuple
+from typing import Callable, Optional, Tuple
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
@@ -41,7 +43,7 @@ _VARIABILITY = {v.name: v for v in Fmi2Variability}
 _INITIAL = {i.name: i for i in Fmi2Initial}
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
 _TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,)}
-STATE_FORMAT = 1
+STATE_FORMAT = 2  # 2: the state holds the time of the slave's last step
 
 
 def _tuple_getter(names: Tuple[str, ...]) -> Callable[[object], tuple]:
@@ -86,6 +88,8 @@ class ModelSlave(Fmi2Slave):
         # do_step runs these once per step: an attrgetter reads all names in one call
         cls._read_inputs = staticmethod(_tuple_getter(cls.INPUTS))
         cls._read_outputs = staticmethod(_tuple_getter(cls._outputs))
+        cls._start_inputs = {v.name: v.start if v.start is not None else _ZERO[v.kind]
+                             for v in cls.VARIABLES if v.causality == "input"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -103,6 +107,7 @@ class ModelSlave(Fmi2Slave):
             ))
         self.model = None
         self._initializing = False
+        self._time = 0.0  # where the last step ended, or the start time: what a state's header must say
 
     def make_model(self, parameters: dict):
         raise NotImplementedError
@@ -128,9 +133,13 @@ class ModelSlave(Fmi2Slave):
         for name in self._calculated:
             setattr(self, name, getattr(self.model, name))
 
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._time = start_time
+
     def do_step(self, current_time, step_size):
         # the native layer reads the outputs off the model: nothing is copied per step
         self.model.step(current_time, step_size, *self._read_inputs(self))
+        self._time = current_time + step_size  # as the native layer adds them
         return True
 
     # FMU state: a plain dict, serialized as JSON that names its FMU (never pickle: the bytes
@@ -143,6 +152,7 @@ class ModelSlave(Fmi2Slave):
             "variables": {v.name: getattr(self, v.name) for v in self.VARIABLES},
             "model": None if self.model is None else self.model.get_state(),
             "initializing": self._initializing,
+            "time": self._time,
         }
 
     def set_fmu_state(self, state: dict) -> None:
@@ -152,12 +162,38 @@ class ModelSlave(Fmi2Slave):
         # the model refuses leaves the instance as it was
         model = None
         if state["model"] is not None:
-            model = self.make_model({name: variables[name] for name in self._parameters})
-            model.set_state(state["model"])
+            model = self._restored_model({name: variables[name] for name in self._parameters}, state["model"])
         for name, value in variables.items():
             setattr(self, name, value)
         self.model = model
         self._initializing = bool(state["initializing"])
+        self._time = state["time"]
+
+    def _restored_model(self, parameters: dict, model_state: dict):
+        """The model of a saved state: made from the state's parameters, then given the saved model state.
+
+        ``make_model`` initializes the model at the inputs it reads off the slave, and ``set_state`` then
+        replaces all that the initialization computed.  So the model is made at the inputs' start values,
+        which every valid set of parameters accepts: not at the inputs the instance holds now (after a
+        step the model refused, the very values it refused, so no earlier state could be restored), nor
+        at the state's own (finite, but perhaps too extreme to initialize at).
+        """
+        held = self._read_inputs(self)
+        self.__dict__.update(self._start_inputs)
+        try:
+            model = self.make_model(parameters)
+        finally:
+            self.__dict__.update(zip(self.INPUTS, held))
+        model.set_state(model_state)
+        return model
+
+    def state_time(self, state: dict) -> Optional[float]:
+        """The simulation time of the state [s]: where the slave's last step ended (or the start time), which
+        its model holds; None before initialization (no model yet).
+
+        The native layer compares it with the time in a serialized state's header.
+        """
+        return None if state["model"] is None else state["time"]
 
     def state_to_bytes(self, state: dict) -> bytes:
         document = {"fmu": type(self).__name__, "format": STATE_FORMAT, "state": state}
@@ -179,8 +215,10 @@ class ModelSlave(Fmi2Slave):
         return state
 
     def _check_state(self, state) -> None:
-        if not isinstance(state, dict) or set(state) != {"variables", "model", "initializing"}:
-            raise ValueError("the FMU state does not have the variables, model and initializing fields")
+        if not isinstance(state, dict) or set(state) != {"variables", "model", "initializing", "time"}:
+            raise ValueError("the FMU state does not have the variables, model, initializing and time fields")
+        if type(state["time"]) is not float or not math.isfinite(state["time"]):
+            raise ValueError(f"the FMU state's time is {state['time']!r}, not a finite number")
         variables = state["variables"]
         names = {v.name for v in self.VARIABLES}
         if not isinstance(variables, dict) or set(variables) != names:
@@ -189,5 +227,8 @@ class ModelSlave(Fmi2Slave):
             value = variables[variable.name]
             if not isinstance(value, _TYPES[variable.kind]) or (variable.kind != "Boolean" and isinstance(value, bool)):
                 raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a {variable.kind}")
+            # the native layer lets no other value into a variable (fmi2SetReal refuses NaN and infinities)
+            if variable.kind == "Real" and not math.isfinite(value):
+                raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a finite number")
         if state["model"] is not None and not isinstance(state["model"], dict):
             raise ValueError("the FMU state's model part is not a mapping")

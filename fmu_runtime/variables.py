@@ -73,8 +73,9 @@ def real_input(name, start, unit, description):
     return Variable(name, "Real", "input", "continuous", description, start, unit)
 
 
-def real_output(name, unit, description, variability="continuous", initial_inputs=None):
-    return Variable(name, "Real", "output", variability, description, None, unit, "calculated",
+def real_output(name, unit, description, variability="continuous", initial_inputs=None, min=None, max=None):
+    """An output computed in ``doStep``; ``min``/``max`` are bounds the model guarantees."""
+    return Variable(name, "Real", "output", variability, description, None, unit, "calculated", min, max,
                     initial_inputs=initial_inputs)
 
 
