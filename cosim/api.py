@@ -8,19 +8,22 @@ to build, so that ``cosim.simulate()`` with no ``.ssp`` runs the default system.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from . import outputs
+from .errors import CosimError
 from .observers import Observer
 from .options import RunOptions, as_path, run_options
 from .ssp import suggest
 from .simulation import SimulationResult
 from .simulation import simulate as _simulate
 
-__all__ = ["Built", "Result", "RunOptions", "build", "simulate"]
+__all__ = ["Built", "Result", "RunOptions", "build", "check_build_folder", "simulate"]
 
 
 @dataclass(frozen=True)
@@ -54,8 +57,30 @@ def build(out=None) -> Built:
     """
     from cosim_build import build_all
 
-    fmus, ssp = build_all(Path(out) if out is not None else None)
+    if out is not None:
+        out = check_build_folder(as_path(out, "out"), "out")
+    fmus, ssp = build_all(out)
     return Built(list(fmus), ssp)
+
+
+def check_build_folder(out: Path, what: str) -> Path:
+    """``out``, refused if it lies in the checkout's sources (its packages, ``ssp/``, tests, docs).
+
+    The checkout itself is the default build folder: its ``fmus/`` and ``ssp/*.ssp`` are built files, not sources.
+    """
+    from cosim_build.builder import CHECKOUT, SSP_DIR
+
+    out = outputs.check_folder(out, what)
+    if CHECKOUT is None:
+        return out
+    resolved = Path(os.path.realpath(out))
+    for source in [path for path in sorted(CHECKOUT.iterdir()) if (path / "__init__.py").is_file()] + [
+            SSP_DIR, CHECKOUT / "tests", CHECKOUT / "docs"]:
+        folder = Path(os.path.realpath(source))
+        if resolved == folder or folder in resolved.parents:
+            raise CosimError(f"{what} {out}: inside the checkout's sources {source}; build into the checkout itself "
+                             "(the default) or a folder outside its sources")
+    return out
 
 
 @dataclass

@@ -78,7 +78,11 @@ def time_grid(structure: ssp.SystemStructure, stop_time: Optional[float], step_s
     if steps > max_steps:
         raise CosimError(f"{name}: {stop!r} s in steps of {step!r} s is {steps:.3g} communication steps, more than "
                          f"the limit of {max_steps} (raise it with max_steps, or --max-steps on the command line)")
-    return float(step), float(stop), _ticks(structure.start_time, step, "start time"), _ticks(stop, step, "stop time")
+    start_tick, stop_tick = _ticks(structure.start_time, step, "start time"), _ticks(stop, step, "stop time")
+    if stop_tick <= start_tick:  # within the tolerance of _ticks, yet no step at all: nothing would run
+        raise CosimError(f"{name}: stop time {stop!r} s is less than one communication step of {step!r} s after "
+                         f"the start time {structure.start_time!r} s")
+    return float(step), float(stop), start_tick, stop_tick
 
 
 def _named(error: CosimError, structure: ssp.SystemStructure) -> CosimError:
@@ -185,6 +189,20 @@ class Session:
         return _checked_run(self, self.ssp_path, run_options(options, **changes), observers)
 
 
+def check_paths(read: Sequence, written: Sequence, checkpoint=None, resume=None) -> None:
+    """Refuse a file a run writes that is a file it reads or another file it writes, before it starts.
+
+    ``read`` and ``written`` hold ``(what, path)`` pairs, ``what`` naming the
+    argument or option in the message; ``checkpoint`` and ``resume`` are such
+    pairs or None.  A checkpoint written over the one the run resumes from is
+    allowed (the resume is read fully before the run writes anything); every
+    other pair is refused (:func:`cosim.outputs.check_distinct`).
+    """
+    read, written = list(read), list(written)
+    outputs.check_distinct(read + ([resume] if resume is not None else []), written)
+    outputs.check_distinct(read, written + ([checkpoint] if checkpoint is not None else []))
+
+
 def _checked_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
     """The paths checked, signals deferred and the output folder held around one run."""
     if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence) \
@@ -192,10 +210,13 @@ def _checked_run(session, ssp_path, options: RunOptions, observers: Sequence[Obs
         raise CosimTypeError(f"observers must be a sequence of cosim.observers.Observer, got a "
                              f"{type(observers).__name__}")
     output = options.output
-    for path, what in ((output, "output"), (output and partial_path(output), "output"),
-                       (options.checkpoint, "checkpoint")):
-        if path is not None:
-            outputs.check_file(path, what)
+    written = [("output", output), ("output stream", partial_path(output)),
+               ("output folder's lock", output.parent / outputs.LOCK)] if output is not None else []
+    checkpoint = ("checkpoint", options.checkpoint) if options.checkpoint is not None else None
+    for what, path in written[:2] + ([checkpoint] if checkpoint else []):
+        outputs.check_file(path, what)
+    check_paths([("ssp_path", ssp_path)], written, checkpoint,
+                ("resume", options.resume) if options.resume is not None else None)
     saved = checkpoints.load(options.resume) if options.resume is not None else None
     with interruption.deferred(), (outputs.hold(output.parent, "output") if output is not None else nullcontext()):
         if session is not None:

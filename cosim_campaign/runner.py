@@ -21,7 +21,7 @@ from .seeds import RunSpec, run_specs
 from .spec import Campaign, check_parameters, check_size
 from .summary import summarize
 
-__all__ = ['CampaignResult', 'run_campaign']
+__all__ = ['CampaignResult', 'run_campaign', 'written_files']
 
 
 @dataclass
@@ -59,12 +59,21 @@ def run_campaign(campaign: Campaign, ssp_path, backend=None, progress: bool = Tr
         raise CosimError(f"{campaign.source.name}: no such SSP file {ssp_path}")
     check_size(campaign, max_runs)
     outputs.check_folder(campaign.output, f"{campaign.source.name}: output")
+    outputs.check_distinct([("campaign file", campaign.source), ("SSP", ssp_path)],
+                           [(f"{campaign.source.name}: output", path) for path in written_files(campaign)])
     campaign = check_parameters(campaign, ssp_path)
     ssp_bytes = ssp_path.read_bytes()
     specs = run_specs(campaign, hashlib.sha256(ssp_bytes).hexdigest())
     preflight(campaign, ssp_path, specs)
     with outputs.hold(campaign.output, f"{campaign.source.name}: output"):
         return _run(campaign, ssp_bytes, specs, backend, progress, retry_failed, plots)
+
+
+def written_files(campaign: Campaign) -> List[Path]:
+    """Every file a campaign writes into its output folder: its lock, journal, tables and plots."""
+    folder = campaign.output
+    names = [outputs.LOCK, JOURNAL, "results.csv", "summary.csv", "results.parquet", "requirement.png"]
+    return [folder / name for name in names + [f"{metric}.png" for metric in campaign.metrics]]
 
 
 def _run(campaign: Campaign, ssp_bytes: bytes, specs: List[RunSpec], backend, progress: bool, retry_failed: bool,

@@ -81,8 +81,12 @@ def reproduce_command(arguments) -> None:
     else:
         backend = DaskBackend(arguments.scheduler, arguments.jobs, task=run_work, on_lost=lost_work)
     out = Path(arguments.out) if arguments.out is not None else new_folder("reproduce")
+    journal = out / "runs.jsonl"
+    # the journal is removed first: an .ssp given under its name (or the report's) would be lost
+    outputs.check_distinct([("SSP", arguments.ssp)] if arguments.ssp else [],
+                           [("--out", out / name) for name in (outputs.LOCK, journal.name, "REPORT.md",
+                                                                "paper_comparison.json")])
     with outputs.hold(out, "--out"):
-        journal = out / "runs.jsonl"
         journal.unlink(missing_ok=True)  # a record of this run, not a resume point: every item runs again
         campaign = reproduce.reproduce(arguments.ssp, seeds=seeds, progress=not arguments.no_progress,
                                        backend=backend, journal=journal)

@@ -103,7 +103,10 @@ def run(arguments) -> None:
     name = arguments.params or "fine_pointing"
     # every path the run will write, before it starts: a run must not fail at its end for a name
     out = outputs.check_folder(arguments.out, "--out")
-    for path in (out / f"{name}.csv", out / f"{name}.csv.partial") + (() if arguments.no_plot else (out / f"{name}.png",)):
+    written = [("--out", out / f"{name}.csv"), ("--out", out / f"{name}.csv.partial"), ("--out", out / outputs.LOCK)]
+    if not arguments.no_plot:
+        written.append(("--out", out / f"{name}.png"))
+    for _, path in written[:2] + written[3:]:
         outputs.check_file(path, "--out")
     if arguments.checkpoint:
         outputs.check_file(arguments.checkpoint, "--checkpoint")
@@ -114,6 +117,10 @@ def run(arguments) -> None:
         import cosim_build as build  # only to build: importing the builder costs a run a fifth of a second
 
         ssp_path = build.build_all()[1]
+    from cosim.simulation import check_paths
+
+    check_paths([("SSP", ssp_path)], written, ("--checkpoint", options.checkpoint) if options.checkpoint else None,
+                ("--resume", options.resume) if options.resume else None)
     with outputs.hold(out, "--out"):
         _run(arguments, options, name, out, ssp_path)
 
@@ -158,8 +165,9 @@ def _run(arguments, options, name: str, out: Path, ssp_path: Path) -> None:
 
 def build_command(arguments) -> None:
     import cosim_build as build
+    from cosim.api import check_build_folder
 
-    fmus, ssp = build.build_all(Path(arguments.out) if arguments.out else None)
+    fmus, ssp = build.build_all(check_build_folder(Path(arguments.out), "--out") if arguments.out else None)
     for path in fmus + [ssp, build.kite_ssp_path(ssp)]:
         print(path)
 

@@ -1,0 +1,114 @@
+"""Paths that cannot alias, from every command (issue 22, item 1): refused in one line, status 2, the file unchanged."""
+import shutil
+from pathlib import Path
+
+import pytest
+
+import cosim
+from cosim.errors import CosimError
+from cosim_cli import main as cli
+
+
+@pytest.fixture
+def copy(tmp_path, ssp_path):
+    """A copy of the built .ssp in a folder of its own, so that a test may aim outputs at it."""
+    path = tmp_path / "system.ssp"
+    shutil.copyfile(ssp_path, path)
+    return path
+
+
+def _refused(capsys, argv, target: Path, expected: str) -> None:
+    before = target.read_bytes()
+    assert cli.main(argv) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and error.startswith("cosim: error: "), error
+    assert expected in error, error
+    assert target.read_bytes() == before
+
+
+@pytest.mark.parametrize("aimed_at", ["ssp", "csv", "partial", "figure"])
+def test_run_refuses_a_checkpoint_over_a_file_it_reads_or_writes(tmp_path, capsys, copy, aimed_at):
+    out = tmp_path / "out"
+    out.mkdir()
+    target = {"ssp": copy, "csv": out / "fine_pointing.csv", "partial": out / "fine_pointing.csv.partial",
+              "figure": out / "fine_pointing.png"}[aimed_at]
+    if not target.exists():
+        target.write_bytes(b"an earlier run's file\n")
+    expected = "which this command reads" if aimed_at == "ssp" else "which this command also writes"
+    _refused(capsys, ["run", str(copy), "--stop-time", "1", "--out", str(out), "--checkpoint", str(target)],
+             target, expected)
+
+
+def test_run_refuses_results_written_over_its_ssp(tmp_path, capsys, copy):
+    named = tmp_path / "fine_pointing.csv"  # the .ssp under the name of the run's results, in --out
+    copy.rename(named)
+    _refused(capsys, ["run", str(named), "--stop-time", "1", "--out", str(tmp_path), "--no-plot"], named,
+             "the same file as SSP")
+
+
+def test_run_refuses_results_over_the_checkpoint_it_resumes(tmp_path, capsys, copy):
+    out = tmp_path / "out"
+    assert cli.main(["run", str(copy), "--stop-time", "2", "--out", str(out), "--no-plot",
+                     "--checkpoint", str(tmp_path / "run.ckpt")]) == 0
+    capsys.readouterr()
+    resumed = out / "fine_pointing.csv.partial"
+    (tmp_path / "run.ckpt").rename(resumed)
+    _refused(capsys, ["run", str(copy), "--out", str(out), "--no-plot", "--resume", str(resumed)], resumed,
+             "the same file as --resume")
+
+
+def test_a_checkpoint_written_over_the_one_it_resumes_is_allowed(tmp_path, capsys, copy):
+    checkpoint = tmp_path / "run.ckpt"
+    assert cli.main(["run", str(copy), "--stop-time", "2", "--out", str(tmp_path / "a"), "--no-plot",
+                     "--checkpoint", str(checkpoint)]) == 0
+    assert cli.main(["run", str(copy), "--out", str(tmp_path / "b"), "--no-plot", "--resume", str(checkpoint),
+                     "--checkpoint", str(checkpoint)]) == 0
+
+
+def test_the_api_refuses_an_output_or_checkpoint_over_its_ssp(tmp_path, copy):
+    before = copy.read_bytes()
+    for changes in ({"output": copy}, {"checkpoint": copy}, {"output": tmp_path / "r.csv",
+                                                               "checkpoint": tmp_path / "r.csv.partial"}):
+        with pytest.raises(CosimError, match=r"^(output|checkpoint) \S+: the same file as (ssp_path|output stream) "
+                                             r"\S+, which this command (reads|also writes); choose another path$"):
+            cosim.simulate(copy, stop_time=1.0, **changes)
+    assert copy.read_bytes() == before
+
+
+CAMPAIGN = """
+[campaign]
+name = "alias"
+ssp = "{ssp}"
+stop_time = 30.0
+seed = 1
+metrics = ["qbar_rms_20_30"]
+output = "{output}"
+"""
+
+
+@pytest.mark.parametrize("victim", ["campaign file", "ssp"])
+def test_campaign_refuses_an_output_folder_whose_files_are_its_inputs(tmp_path, capsys, copy, victim):
+    if victim == "ssp":  # the .ssp named like the journal, in the output folder
+        ssp = copy.rename(tmp_path / "runs.jsonl")
+        source = tmp_path / "alias.toml"
+    else:  # the campaign file named like the table, in the output folder
+        ssp, source = copy, tmp_path / "results.csv"
+    source.write_text(CAMPAIGN.format(ssp=ssp.as_posix(), output=tmp_path.as_posix()), encoding="utf-8")
+    target = ssp if victim == "ssp" else source
+    _refused(capsys, ["campaign", str(source), "--no-progress"], target, "which this command reads")
+
+
+def test_reproduce_refuses_an_ssp_named_like_its_journal(tmp_path, capsys, copy):
+    named = copy.rename(tmp_path / "runs.jsonl")
+    _refused(capsys, ["reproduce", str(named), "--out", str(tmp_path), "--no-progress"], named,
+             "the same file as SSP")
+
+
+@pytest.mark.parametrize("inside", ["cosim", "ssp", "ssp/fine_pointing"])
+def test_build_refuses_an_out_folder_in_the_checkouts_sources(capsys, inside):
+    from cosim_build.builder import CHECKOUT
+
+    if CHECKOUT is None:
+        pytest.skip("an installed package has no checkout to protect")
+    target = CHECKOUT / "ssp" / "SystemStructure.ssd"
+    _refused(capsys, ["build", "--out", str(CHECKOUT / inside)], target, "inside the checkout's sources")
