@@ -4,7 +4,16 @@ from __future__ import annotations
 import signal
 from typing import Dict, Optional
 
-__all__ = ["CosimError", "CosimTypeError", "CosimWarning", "FmuError", "Interrupted"]
+__all__ = ["CosimError", "CosimTypeError", "CosimWarning", "FmuError", "Interrupted", "quoted"]
+
+
+def quoted(name) -> str:
+    """A name as every message shows it: quoted, with newlines and other unprintable characters escaped.
+
+    ``repr`` of the text, so a name with a newline, a quote or a comma stays one
+    unambiguous token and the message one line: ``quoted("a.b") == "'a.b'"``.
+    """
+    return repr(str(name))
 
 
 class CosimError(Exception):

@@ -21,7 +21,7 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Tuple
 from xml.etree import ElementTree as ET
 from xml.parsers import expat
 
-from .errors import CosimError
+from .errors import CosimError, quoted
 from .limits import MAX_INFLATION, MAX_UNPACKED_BYTES, MAX_XML_BYTES, MAX_XML_DEPTH, MAX_XML_NODES
 from .scratch import process_folder
 
@@ -311,11 +311,16 @@ def read_ssv(path: Path) -> Dict[str, ParameterValue]:
     if root.tag != _tag("ssv", "ParameterSet"):
         raise CosimError(f"{path.name}: root element is {root.tag}, expected ssv:ParameterSet of SSP 1.0")
     values: Dict[str, ParameterValue] = {}
-    for parameter in root.findall("ssv:Parameters/ssv:Parameter", NS):
+    places: Dict[str, int] = {}
+    for place, parameter in enumerate(root.findall("ssv:Parameters/ssv:Parameter", NS), 1):
         name = parameter.get("name")
         typed = [child for child in parameter if child.tag in {_tag("ssv", t) for t in TYPES}]
         if not name or len(typed) != 1:
-            raise CosimError(f"{path.name}: parameter '{name}' needs a name and exactly one typed value")
+            raise CosimError(f"{path.name}: parameter {quoted(name)} needs a name and exactly one typed value")
+        if name in places:
+            raise CosimError(f"{path.name}: parameter {quoted(name)} is given twice, by its Parameter elements "
+                             f"{places[name]} and {place}; keep one")
+        places[name] = place
         kind = typed[0].tag.split("}")[1]
         text = typed[0].get("value")
         if text is None:

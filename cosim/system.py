@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 from . import ssp
-from .errors import CosimError, CosimWarning
+from .errors import CosimError, CosimWarning, quoted
 from .fmu_loader import load_fmu
 from .instance import LogRecord, Port, Slave
 from .ssp import ParameterValue, SystemStructure, convert, suggest
@@ -100,16 +100,23 @@ def _collect_parameters(structure: SystemStructure, parameter_set: Optional[str]
     """Parameter values by "component.variable": (value or text, type or None, unit, origin)."""
     values: Dict[str, tuple] = {}
 
-    def add_set(entries: Dict[str, ParameterValue], origin: str, prefix: str = "") -> None:
+    def add_set(entries: Dict[str, ParameterValue], origin: str, prefix: str = "", level=None) -> None:
         for name, parameter in entries.items():
+            if level is not None:  # the bindings of one level (a component's, the system's) must not overlap
+                if prefix + name in level:
+                    raise CosimError(f"SystemStructure.ssd: parameter {quoted(prefix + name)} is bound twice, by "
+                                     f"{level[prefix + name]} and by {origin}; keep one")
+                level[prefix + name] = origin
             values[prefix + name] = (parameter.value, parameter.type, parameter.unit, origin)
 
+    components: Dict[str, str] = {}
     for name, component in structure.components.items():
         for source in component.parameter_bindings:
-            add_set(structure.ssv(source), source, prefix=name + ".")
+            add_set(structure.ssv(source), source, prefix=name + ".", level=components)
     if parameter_set is None:
+        system: Dict[str, str] = {}
         for source in structure.system_bindings:
-            add_set(structure.ssv(source), source)
+            add_set(structure.ssv(source), source, level=system)
     else:
         add_set(structure.parameter_set(parameter_set), f"parameter set {parameter_set}")
     for text in overrides:

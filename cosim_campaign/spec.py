@@ -12,9 +12,10 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from cosim import ssp
-from cosim.errors import CosimError
+from cosim.errors import CosimError, quoted
 from cosim.limits import MAX_CAMPAIGN_FILE_BYTES, MAX_RUNS
 from cosim.fmu_loader import load_fmu
+from cosim.options import value_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -332,10 +333,19 @@ def check_parameters(campaign: Campaign, ssp_path) -> Campaign:
     def typed(name, value):
         return float(value) if kinds[name] == "Real" else value
 
+    grid = {n: tuple(typed(n, v) for v in values) for n, values in campaign.grid.items()}
+    for name, values in grid.items():  # two equal values would make two grid points one run, under one journal key
+        places: Dict[str, int] = {}
+        for place, value in enumerate(values, 1):
+            text = value_text(value)
+            if text in places:
+                _fail(f"{where} [grid]", f"{quoted(name)} lists {text} twice (values {places[text]} and {place}), "
+                                         "which would be one run counted twice; list it once")
+            places[text] = place
     distributions = tuple(
         Distribution(d.parameter, d.kind, (tuple(typed(d.parameter, v) for v in d.arguments[0]),), d.seed)
         if d.kind == "choice" else d for d in campaign.distributions)
     return replace(campaign, parameters={n: typed(n, v) for n, v in campaign.parameters.items()},
-                   grid={n: tuple(typed(n, v) for v in values) for n, values in campaign.grid.items()},
+                   grid=grid,
                    distributions=distributions,
                    display_units={n: display_units[n] for n in campaign.varied if n in display_units})

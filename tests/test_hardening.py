@@ -639,9 +639,10 @@ def test_validate_checks_up_to_initialization_and_names_what_fails(ssp_path, fmu
         assert cli.main(["validate", str(path)]) == 0
         assert capsys.readouterr().out.startswith(verdict)
     members = _members(ssp_path)
+    noise = b'<ssv:Parameter name="sensor.noise_rms"><ssv:Real value="3.6361026083215197e-06" unit="rad"/>'
+    assert noise in members["resources/no_cm_estimation.ssv"]
     members["resources/no_cm_estimation.ssv"] = members["resources/no_cm_estimation.ssv"].replace(
-        b"</ssv:Parameters>", b'<ssv:Parameter name="sensor.noise_rms"><ssv:Real value="-1"/></ssv:Parameter>'
-                              b"</ssv:Parameters>")
+        noise, b'<ssv:Parameter name="sensor.noise_rms"><ssv:Real value="-1" unit="rad"/>')
     _cli(capsys, ["validate", _write_zip(here / "bad.ssp", members)], "bad.ssp: with parameter set "
          "'no_cm_estimation': sensor: exitInitializationMode failed at t = 0.0 s: noise_rms must be non-negative")
 
