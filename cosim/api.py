@@ -16,7 +16,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from . import outputs
-from .errors import CosimError
+from .errors import CosimError, os_errors
 from .observers import Observer
 from .options import RunOptions, as_path, run_options
 from .ssp import suggest
@@ -59,7 +59,8 @@ def build(out=None) -> Built:
 
     if out is not None:
         out = check_build_folder(as_path(out, "out"), "out")
-    fmus, ssp = build_all(out)
+    with os_errors(out, "building into" if out is not None else ""):
+        fmus, ssp = build_all(out)
     return Built(list(fmus), ssp)
 
 

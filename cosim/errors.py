@@ -1,10 +1,19 @@
 """The master's exceptions: one base type, the FMU failure that carries its call as data, and interruption."""
 from __future__ import annotations
 
+import errno as errnos
+import os
 import signal
-from typing import Dict, Optional
+from contextlib import contextmanager
+from typing import Dict, Iterator, Optional
 
-__all__ = ["CosimError", "CosimTypeError", "CosimWarning", "FmuError", "Interrupted", "quoted"]
+__all__ = ["CosimError", "CosimOSError", "CosimTypeError", "CosimWarning", "FmuError", "Interrupted", "os_errors",
+           "quoted"]
+
+#: The errors of the environment (disk, device, permissions, resources): exit status 1, not the user's input's 2.
+ENVIRONMENT_ERRNOS = frozenset({errnos.ENOSPC, errnos.EDQUOT, errnos.EFBIG, errnos.EIO, errnos.EACCES, errnos.EPERM,
+                                errnos.EROFS, errnos.EMFILE, errnos.ENFILE, errnos.ENOMEM, errnos.EPIPE, errnos.EBADF,
+                                errnos.ENXIO, errnos.ETXTBSY, errnos.EBUSY})
 
 
 def quoted(name) -> str:
@@ -20,8 +29,66 @@ class CosimError(Exception):
     """A user's mistake or an FMU failure, with a one-line message.
 
     The message names the file, element or variable and what is wrong; the
-    command line prints it without a traceback.
+    command line prints it without a traceback and ends with :attr:`exit_status`.
     """
+
+    #: The command line's exit status: 2, the user's input.
+    exit_status = 2
+
+
+class CosimOSError(CosimError, OSError):
+    """An operating-system error (a full disk, the file-size limit, a name too long...) as one line naming the path.
+
+    Also an :class:`OSError`, with its ``errno``, ``strerror`` and ``filename``.
+
+    Attributes
+    ----------
+    what : str
+        What the path is to the command (``--out``, ``$TMPDIR``), shown before it; may be empty.
+    """
+
+    def __init__(self, number: int, strerror: str, filename=None, what: str = ""):
+        OSError.__init__(self, number, strerror, filename)
+        self.what = what
+
+    @classmethod
+    def of(cls, error: OSError, filename=None, what: str = "") -> "CosimOSError":
+        """``error`` as a CosimOSError; ``filename`` stands in for the path when the error names none."""
+        if isinstance(error, CosimOSError):
+            return error
+        return cls(error.errno, error.strerror or str(error), error.filename if error.filename is not None
+                   else filename, what)
+
+    @property
+    def exit_status(self) -> int:
+        """1 for the environment (:data:`ENVIRONMENT_ERRNOS`), 2 for the user's input (a name too long, no such file)."""
+        return 1 if self.errno in ENVIRONMENT_ERRNOS else 2
+
+    def __str__(self):
+        code = errnos.errorcode.get(self.errno, str(self.errno))
+        if self.filename is None:
+            return f"{self.strerror} ({code})"
+        path = os.fsdecode(self.filename) if isinstance(self.filename, bytes) else str(self.filename)
+        shown = path if path.isprintable() else quoted(path)
+        return f"{self.what + ' ' if self.what else ''}{shown}: {self.strerror} ({code})"
+
+    def __reduce__(self):
+        return (type(self), (self.errno, self.strerror, self.filename, self.what))
+
+
+@contextmanager
+def os_errors(filename=None, what: str = "") -> Iterator[None]:
+    """The API's boundary: an :class:`OSError` raised inside becomes a :class:`CosimOSError`.
+
+    ``filename`` (and ``what`` it is) stands in for the path of an error that
+    names none, such as a write to an open file on a full disk.
+    """
+    try:
+        yield
+    except CosimError:
+        raise
+    except OSError as error:
+        raise CosimOSError.of(error, filename, what) from error
 
 
 class CosimTypeError(CosimError, TypeError):

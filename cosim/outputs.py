@@ -118,7 +118,7 @@ def hold(folder, what: str = "--out") -> Iterator[Path]:
         return
     lock = folder / LOCK
     while True:
-        stream = open(lock, "a+", encoding="utf-8")
+        stream = open(lock, "a+", encoding="utf-8", errors="backslashreplace")  # argv may not be UTF-8
         try:
             fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -131,9 +131,14 @@ def hold(folder, what: str = "--out") -> Iterator[Path]:
         except FileNotFoundError:
             pass
         stream.close()
-    stream.truncate(0)
-    stream.write(f"pid {os.getpid()}: {' '.join(Path(sys.argv[0]).name.split() + sys.argv[1:])[:200]}\n")
-    stream.flush()
+    try:
+        stream.truncate(0)
+        stream.write(f"pid {os.getpid()}: {' '.join(Path(sys.argv[0]).name.split() + sys.argv[1:])[:200]}\n")
+        stream.flush()
+    except BaseException:  # a full disk: the folder is not held, and no lock file is left behind
+        lock.unlink(missing_ok=True)
+        stream.close()
+        raise
     _held[key] = [1, stream]
     try:
         yield folder

@@ -26,6 +26,8 @@ from multiprocessing import util
 from pathlib import Path
 from typing import Dict, Iterator, Optional, Tuple
 
+from .errors import CosimOSError
+
 __all__ = ["PARTIAL", "PREFIX", "partial_folder", "process_folder", "release", "remove_process_folder", "remove_stale"]
 
 #: Name prefix of every process folder, in the temporary directory.
@@ -97,8 +99,11 @@ def process_folder() -> Path:
     entry = _folders.get(root)
     if entry is not None and entry[0] == os.getpid() and entry[1].is_dir():
         return entry[1]
-    remove_stale(Path(root))
-    folder, stream = _locked_folder(Path(root), f"{PREFIX}{os.getpid()}_")
+    try:
+        remove_stale(Path(root))
+        folder, stream = _locked_folder(Path(root), f"{PREFIX}{os.getpid()}_")
+    except OSError as error:  # a full or unwritable temporary directory: say so, not "unreadable input"
+        raise CosimOSError(error.errno, error.strerror, root, "$TMPDIR") from error
     _folders[root] = (os.getpid(), folder, stream)
     # multiprocessing runs its finalizers at exit in the main process and in its workers alike
     util.Finalize(None, remove_process_folder, args=(root,), exitpriority=1)

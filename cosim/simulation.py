@@ -25,7 +25,7 @@ import numpy as np
 from . import checkpoint as checkpoints
 from . import interruption, outputs, ssp
 from .algorithm import ALGORITHMS, step_ratios
-from .errors import CosimError, CosimTypeError
+from .errors import CosimError, CosimOSError, CosimTypeError, os_errors
 from .execution import Execution
 from .interruption import InterruptionCheck
 from .limits import MAX_STEPS
@@ -120,7 +120,9 @@ def simulate(ssp_path, options: Optional[RunOptions] = None, *, observers: Seque
     CosimError
         For every mistake in the input and every FMU failure, with a one-line message
         naming the ``.ssp``; a :class:`cosim.errors.FmuError` for an FMU failure, a
-        :class:`cosim.errors.CosimTypeError` for an option of a wrong type.
+        :class:`cosim.errors.CosimTypeError` for an option of a wrong type, a
+        :class:`cosim.errors.CosimOSError` (also an ``OSError``, with its ``errno`` and
+        path) for a failure of the system: a full disk, the file-size limit...
     Interrupted
         SIGINT (or SIGTERM where the caller turned it into an exception) arrived:
         taken between two steps (within interruption.CHECK_EVERY of them), never inside an FMU call.
@@ -204,11 +206,40 @@ def check_paths(read: Sequence, written: Sequence, checkpoint=None, resume=None)
 
 
 def _checked_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
-    """The paths checked, signals deferred and the output folder held around one run."""
+    """The paths checked, signals deferred, the output folder held and OS errors one line, around one run."""
     if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence) \
             or not all(isinstance(observer, Observer) for observer in observers):
         raise CosimTypeError(f"observers must be a sequence of cosim.observers.Observer, got a "
                              f"{type(observers).__name__}")
+    # a write that fails on an open file names no path: most often the results stream's
+    written = partial_path(options.output) if options.output is not None else options.checkpoint
+    try:
+        with os_errors(written, "writing" if written is not None else ""):
+            return _held_run(session, ssp_path, options, observers)
+    except CosimOSError:
+        if options.output is not None:
+            _cut_after_last_row(partial_path(options.output))
+        raise
+
+
+def _cut_after_last_row(path: Path) -> None:
+    """Cut a results stream after its last complete row: a write that failed midway (a full disk) leaves part of one."""
+    try:
+        with open(path, "r+b") as stream:
+            end = stream.seek(0, os.SEEK_END)
+            while end > 0:
+                start = max(end - 65536, 0)
+                stream.seek(start)
+                newline = stream.read(end - start).rfind(b"\n")
+                if newline >= 0:
+                    stream.truncate(start + newline + 1)
+                    return
+                end = start
+    except OSError:  # nothing was streamed, or the file cannot be touched: nothing to keep valid
+        pass
+
+
+def _held_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
     output = options.output
     written = [("output", output), ("output stream", partial_path(output)),
                ("output folder's lock", output.parent / outputs.LOCK)] if output is not None else []

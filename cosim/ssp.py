@@ -9,7 +9,9 @@ inflates far beyond its own size.
 from __future__ import annotations
 
 import difflib
+import errno
 import math
+import os
 import re
 import tempfile
 import zipfile
@@ -21,7 +23,7 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Tuple
 from xml.etree import ElementTree as ET
 from xml.parsers import expat
 
-from .errors import CosimError, quoted
+from .errors import CosimError, CosimOSError, quoted
 from .limits import MAX_INFLATION, MAX_UNPACKED_BYTES, MAX_XML_BYTES, MAX_XML_DEPTH, MAX_XML_NODES
 from .scratch import process_folder
 
@@ -388,15 +390,39 @@ def archive_errors(path: Path) -> Iterator[None]:
     """Turn what reading a zip's members raises into a :class:`CosimError` naming ``path``."""
     try:
         yield
+    except CosimError:  # a CosimOSError of the destination is an OSError, not the archive's
+        raise
     except _READ_ERRORS as error:
         raise CosimError(f"{path.name}: unreadable archive ({_first_line(error)})") from None
 
 
+#: What writing into a folder raises when the folder's file system, not the archive read, fails.
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
+
+
+def _destination_error(error: OSError, folder: Path) -> CosimOSError:
+    """The failure of the folder extracted into, named as ``$TMPDIR`` when it lies there, not as the archive."""
+    root = Path(tempfile.gettempdir())
+    if Path(folder).resolve().is_relative_to(root.resolve()):
+        return CosimOSError(error.errno, error.strerror, root, "$TMPDIR")
+    return CosimOSError(error.errno, error.strerror, folder, "extracting into")
+
+
 def extract_archive(path: Path, folder: Path, allowance: Optional[int] = None) -> int:
-    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input; its unpacked size."""
+    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input; its unpacked size.
+
+    A member that cannot be written (a full or read-only ``$TMPDIR``) is a
+    :class:`CosimOSError` naming the folder, not the archive.
+    """
     with open_archive(path) as archive, archive_errors(path):
         unpacked = check_archive(archive, path, allowance)
-        archive.extractall(folder)
+        try:
+            archive.extractall(folder)
+        except OSError as error:
+            named = os.fsdecode(error.filename) if error.filename is not None else None
+            if error.errno in _WRITE_ERRNOS or named is not None and Path(named).is_relative_to(folder):
+                raise _destination_error(error, folder) from error
+            raise
     return unpacked
 
 

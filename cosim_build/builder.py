@@ -23,6 +23,7 @@ from xml.etree import ElementTree as ET
 
 from cosim import __version__
 from cosim.content_guid import GUID_MEMBER, TOOL, digest_guid
+from cosim.scratch import partial_folder
 from fmu_runtime.model_slave import ModelSlave
 
 from .model_description import model_description
@@ -98,10 +99,12 @@ def write_zip(path: Path, files: dict) -> None:
             info.external_attr = 0o644 << 16
             info.create_system = 3
             archive.writestr(info, files[name], compresslevel=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_bytes(buffer.getvalue())
-    temporary.replace(path)
+    # written in a folder of this process's own, then renamed: concurrent builds into one folder never share a
+    # temporary file, and the folder of a killed build is removed by the next process that writes there
+    with partial_folder(path.parent) as folder:
+        temporary = folder / path.name
+        temporary.write_bytes(buffer.getvalue())
+        temporary.replace(path)
 
 
 def build_fmu(source: FmuSource, destination: Path) -> Path:

@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 
 import fmu_runtime
+from cosim.scratch import process_folder
 
 __all__ = ["COMPILER", "FLAGS", "SOURCE", "NativeBuildError", "native_library"]
 
@@ -49,7 +50,7 @@ def _compile(source: bytes, libpython: str, minor: int) -> bytes:
     if compiler is None:
         raise NativeBuildError(f"{SOURCE.name}: building the FMUs' linux64 binary needs a C compiler "
                                f"('{COMPILER}' is not on PATH; on Debian/Ubuntu: apt-get install gcc)")
-    with tempfile.TemporaryDirectory(prefix="cosim_native_") as folder:
+    with tempfile.TemporaryDirectory(prefix="native_", dir=process_folder()) as folder:  # gone after a kill too
         # fixed file names, compiled from inside the folder: no temporary path reaches the output
         Path(folder, SOURCE.name).write_bytes(source)
         defines = [f'-DBUILD_LIBPYTHON="{libpython}"', f"-DBUILD_PYTHON_MINOR={minor}"]

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Dict, List
 
 from cosim import outputs
-from cosim.errors import CosimError
+from cosim.errors import CosimError, os_errors
 from cosim.limits import MAX_RUNS
 
 from .backends import LocalBackend
@@ -65,7 +65,8 @@ def run_campaign(campaign: Campaign, ssp_path, backend=None, progress: bool = Tr
     ssp_bytes = ssp_path.read_bytes()
     specs = run_specs(campaign, hashlib.sha256(ssp_bytes).hexdigest())
     preflight(campaign, ssp_path, specs)
-    with outputs.hold(campaign.output, f"{campaign.source.name}: output"):
+    with os_errors(campaign.output / JOURNAL, "writing"), outputs.hold(campaign.output,
+                                                                       f"{campaign.source.name}: output"):
         return _run(campaign, ssp_bytes, specs, backend, progress, retry_failed, plots)
 
 

@@ -1,8 +1,10 @@
 """The cosim command line: build the FMUs and the SSP, inspect them, run experiments and campaigns.
 
 Every user mistake and FMU failure ends in one line on stderr and exit
-status 2; results already written stay in place.  SIGINT and SIGTERM end a
-run with ``cosim: interrupted`` and status 130 or 143.
+status 2; a failure of the environment (a full disk, the file-size limit,
+stdout closed or full) in one line and status 1; results already written
+stay in place.  SIGINT and SIGTERM end a run with ``cosim: interrupted`` and
+status 130 or 143.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from pathlib import Path
 
 
 from cosim import __version__, interruption, outputs
-from cosim.errors import CosimError, CosimWarning, Interrupted
+from cosim.errors import CosimError, CosimOSError, CosimWarning, Interrupted, quoted
 from cosim.limits import MAX_RUNS, MAX_STEPS
 
 from .batch import DEFAULT_REPORTS, bench_command, campaign_command, reproduce_command
@@ -279,29 +281,36 @@ def parser() -> argparse.ArgumentParser:
 
 
 class _PipeSafe:
-    """stdout that drops what it cannot write once its reader has gone (``cosim run | head -1``)."""
+    """stdout that drops what it cannot write once its reader has gone (``cosim run | head -1``) or it failed.
+
+    A failure other than a closed pipe (``> /dev/full``: ENOSPC) is kept in
+    :attr:`error` for :func:`main` to report in one line when the command ends.
+    """
 
     def __init__(self, stream):
         self._stream = stream
         self.broken = False
+        self.error = None
 
     def write(self, text):
         if not self.broken:
             try:
                 return self._stream.write(text)
-            except BrokenPipeError:
-                self._broke()
+            except OSError as error:
+                self._broke(error)
         return len(text)
 
     def flush(self):
         if not self.broken:
             try:
                 self._stream.flush()
-            except BrokenPipeError:
-                self._broke()
+            except OSError as error:
+                self._broke(error)
 
-    def _broke(self):
+    def _broke(self, error: OSError):
         self.broken = True
+        if not isinstance(error, BrokenPipeError):
+            self.error = CosimOSError.of(error, "stdout")
         # the interpreter flushes stdout once more at exit: let that write go nowhere
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, self._stream.fileno())
@@ -309,6 +318,28 @@ class _PipeSafe:
 
     def __getattr__(self, name):
         return getattr(self._stream, name)
+
+
+def _stdout_closed() -> bool:
+    """Whether fd 1 is closed (``cosim run >&-``); if so it is opened on /dev/null, so that no file the
+    command opens becomes fd 1 and receives what an FMU prints."""
+    try:
+        os.fstat(1)
+        return sys.stdout is None
+    except OSError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        if devnull != 1:
+            os.dup2(devnull, 1)
+            os.close(devnull)
+        return True
+
+
+def _undecodable(argv) -> str:
+    """The first argument that is not valid UTF-8 (decoded with surrogate escapes), or ''."""
+    for text in argv:
+        if any("\udc80" <= character <= "\udcff" for character in text):
+            return text
+    return ""
 
 
 def _warning(message, category, filename, lineno, file=None, line=None):
@@ -326,11 +357,33 @@ def _build_error(error: BaseException) -> bool:
 
 
 def main(argv=None) -> int:
+    """The command line: every mistake one line on stderr, status 2; the environment's failures (a full disk,
+    stdout closed or full) one line, status 1 (:attr:`cosim.errors.CosimError.exit_status`)."""
+    if _stdout_closed():
+        print("cosim: error: stdout is closed; give it a file or /dev/null (> FILE)", file=sys.stderr)
+        return 1
     stdout, sys.stdout = sys.stdout, _PipeSafe(sys.stdout)
+    try:
+        status = _main(sys.argv[1:] if argv is None else argv)
+    finally:
+        sys.stdout.flush()
+        error, sys.stdout = sys.stdout.error, stdout
+    if error is not None:
+        print(f"cosim: error: {error}; what the command wrote to files is complete", file=sys.stderr)
+        return status or 1
+    return status
+
+
+def _main(argv) -> int:
     try:
         with interruption.raise_on_signals(), warnings.catch_warnings():
             warnings.simplefilter("always", CosimWarning)
             warnings.showwarning = _warning
+            undecodable = _undecodable(argv)
+            if undecodable:
+                print(f"cosim: error: argument {quoted(undecodable)} is not valid UTF-8; give names in UTF-8",
+                      file=sys.stderr)
+                return 2
             try:
                 arguments = parser().parse_args(argv)
             except SystemExit as exit:  # --help and --version end here too, with status 0
@@ -340,16 +393,15 @@ def main(argv=None) -> int:
             try:
                 return arguments.action(arguments) or 0
             except Exception as error:
-                if not isinstance(error, CosimError) and not _build_error(error):
+                if isinstance(error, OSError) and not isinstance(error, CosimError):
+                    error = CosimOSError.of(error)
+                elif not isinstance(error, CosimError) and not _build_error(error):
                     raise
                 print(f"cosim: error: {error}", file=sys.stderr)
-                return 2
+                return getattr(error, "exit_status", 2)
     except KeyboardInterrupt as error:  # Interrupted from SIGINT or SIGTERM, or Ctrl-C before the handlers
         print("cosim: interrupted", file=sys.stderr)
         return error.exit_status if isinstance(error, Interrupted) else 130
-    finally:
-        sys.stdout.flush()
-        sys.stdout = stdout
 
 
 def entry() -> None:

@@ -27,7 +27,7 @@ ALLOWED = {
 #: The public API builds the default system when asked to: the one arrow from the master to the builder.
 FILE_ALLOWED = {"cosim/api.py": {"cosim_build"}}
 #: The builder may read the master's version and GUID convention, and nothing else of it.
-NARROW = {("cosim_build", "cosim"): {"cosim", "cosim.content_guid"}}
+NARROW = {("cosim_build", "cosim"): {"cosim", "cosim.content_guid", "cosim.scratch"}}
 
 
 def imports(path: Path):

@@ -1,0 +1,169 @@
+"""One place where OS errors become one line (issue 22, item 3), tested with real faults.
+
+A small tmpfs for a full disk (root only, else skipped), RLIMIT_FSIZE for the
+file-size limit, ``/dev/full`` and a closed fd 1 for stdout, a name longer
+than NAME_MAX, a non-UTF-8 argument, four concurrent builds into one folder.
+"""
+import csv
+import errno
+import os
+import resource
+import signal
+import subprocess
+import sys
+import zipfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from cosim import scratch
+from cosim.errors import CosimError, CosimOSError
+from cosim.recorder import read_csv
+from cosim.simulation import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@contextmanager
+def _tmpfs(folder: Path, size: str):
+    folder.mkdir(parents=True, exist_ok=True)
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("mounting a tmpfs needs root")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], check=False)
+
+
+def _cosim(*arguments, stdout=subprocess.PIPE, preexec_fn=None, env=None, cwd=None):
+    command = [os.fsencode(sys.executable), b"-m", b"cosim_cli"] + [
+        argument if isinstance(argument, bytes) else os.fsencode(str(argument)) for argument in arguments]
+    return subprocess.run(command, stdout=stdout, stderr=subprocess.PIPE, preexec_fn=preexec_fn, cwd=cwd,
+                          env={**os.environ, **(env or {})})
+
+
+def _one_line(completed, status, *expected):
+    error = completed.stderr.decode("utf-8", "replace")
+    assert completed.returncode == status, error
+    assert error.count("\n") == 1 and error.startswith("cosim: error: "), error
+    assert "Traceback" not in error
+    for text in expected:
+        assert text in error, error
+    return error
+
+
+def _complete_rows(path: Path) -> int:
+    with open(path, newline="") as stream:
+        rows = list(csv.reader(stream))
+    assert path.read_bytes().endswith(b"\n")
+    assert {len(row) for row in rows} == {len(rows[0])}, "a torn row"
+    assert read_csv(path).shape == (len(rows) - 1,)
+    return len(rows) - 1
+
+
+def test_a_full_disk_during_a_run_is_one_line_status_1_and_the_partial_csv_ends_on_a_whole_row(tmp_path, ssp_path):
+    with _tmpfs(tmp_path / "full", "256k") as full:
+        completed = _cosim("run", ssp_path, "--out", full, "--stop-time", "200", "--no-plot")
+        _one_line(completed, 1, f"writing {full}", "No space left on device (ENOSPC)")
+        assert _complete_rows(full / "fine_pointing.csv.partial") > 10
+        assert not (full / ".cosim.lock").exists()
+
+
+def test_the_api_raises_a_cosim_os_error_carrying_errno_and_path(tmp_path, ssp_path):
+    with _tmpfs(tmp_path / "full", "256k") as full:
+        with pytest.raises(CosimOSError) as raised:
+            simulate(ssp_path, stop_time=200.0, output=full / "r.csv")
+        assert isinstance(raised.value, OSError) and isinstance(raised.value, CosimError)
+        assert raised.value.errno == errno.ENOSPC and "r.csv" in str(raised.value.filename)
+        assert "\n" not in str(raised.value)
+        _complete_rows(full / "r.csv.partial")
+
+
+def _file_size_limit(size):
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit is then EFBIG, not a kill
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+    return limit
+
+
+def test_the_file_size_limit_is_one_line_status_1(tmp_path, ssp_path):
+    # above every extracted file (the largest FMU is about 100 kB), below the results of 2000 s
+    completed = _cosim("run", ssp_path, "--out", tmp_path, "--stop-time", "2000", "--no-plot",
+                       preexec_fn=_file_size_limit(1_000_000))
+    _one_line(completed, 1, f"writing {tmp_path / 'fine_pointing.csv'}", "File too large (EFBIG)")
+    assert _complete_rows(tmp_path / "fine_pointing.csv.partial") > 10
+
+
+def test_the_file_size_limit_while_extracting_names_tmpdir(tmp_path, ssp_path):
+    completed = _cosim("info", ssp_path, preexec_fn=_file_size_limit(50_000), env={"TMPDIR": str(tmp_path)})
+    error = _one_line(completed, 1, f"$TMPDIR {tmp_path}: File too large (EFBIG)")
+    assert "unreadable" not in error
+
+
+def test_a_full_stdout_is_one_line_status_1_after_the_command(ssp_path):
+    with open("/dev/full", "wb") as full:
+        completed = _cosim("info", ssp_path, stdout=full)
+    _one_line(completed, 1, "stdout: No space left on device (ENOSPC)")
+
+
+def test_a_closed_stdout_is_refused_before_anything_runs(tmp_path, ssp_path):
+    completed = _cosim("run", ssp_path, "--out", tmp_path / "out", "--stop-time", "1", stdout=None,
+                       preexec_fn=lambda: os.close(1))
+    _one_line(completed, 1, "stdout is closed")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_name_too_long_is_one_line_status_2(tmp_path, ssp_path):
+    completed = _cosim("run", ssp_path, "--out", tmp_path / ("x" * 300), "--stop-time", "1", "--no-plot")
+    _one_line(completed, 2, "File name too long (ENAMETOOLONG)")
+
+
+def test_a_non_utf8_out_is_refused_and_leaves_no_lock(tmp_path, ssp_path):
+    completed = _cosim("run", ssp_path, "--out", os.fsencode(tmp_path) + b"/out\xff", "--stop-time", "1",
+                       cwd=tmp_path)
+    _one_line(completed, 2, "is not valid UTF-8", "\\udcff")
+    assert list(tmp_path.rglob(".cosim.lock")) == [] and list(tmp_path.iterdir()) == []
+
+
+def test_a_lock_is_not_left_when_the_argv_it_records_is_not_utf8(tmp_path, monkeypatch):
+    from cosim import outputs
+
+    monkeypatch.setattr(sys, "argv", ["cosim", "run", "--out", "out\udcff"])
+    with outputs.hold(tmp_path / "out\udcff") as folder:
+        assert "\\udcff" in (folder / outputs.LOCK).read_text(encoding="utf-8")
+    assert not (folder / outputs.LOCK).exists()
+
+
+def test_a_nearly_full_tmpdir_is_named_not_the_users_archive(tmp_path, ssp_path):
+    with _tmpfs(tmp_path / "tmp", "64k") as tmp:
+        # enough room for Python to take it as $TMPDIR, not for the extracted .ssp
+        completed = _cosim("info", ssp_path, env={"TMPDIR": str(tmp)})
+        error = _one_line(completed, 1, f"$TMPDIR {tmp}: No space left on device (ENOSPC)")
+        assert "unreadable" not in error
+        assert [p for p in tmp.iterdir() if p.name.startswith(scratch.PREFIX)] == []
+
+
+def test_the_api_names_tmpdir_when_its_folder_cannot_be_made(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "missing"))
+    monkeypatch.setattr(scratch, "_folders", {})
+    with pytest.raises(CosimOSError, match=r"^\$TMPDIR .*missing: No such file or directory \(ENOENT\)$"):
+        scratch.process_folder()
+
+
+@pytest.mark.slow
+def test_four_concurrent_builds_into_one_folder_all_succeed_with_the_same_bytes(tmp_path, built):
+    out = tmp_path / "build"
+    command = [sys.executable, "-m", "cosim_cli", "build", "--out", str(out)]
+    children = [subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(4)]
+    errors = [child.communicate()[1].decode() for child in children]
+    assert [child.returncode for child in children] == [0] * 4, errors
+    reference = Path(built[1]).parent.parent
+    for made in sorted(out.rglob("*.fmu")) + sorted(out.rglob("*.ssp")):
+        with zipfile.ZipFile(made) as archive:
+            assert archive.testzip() is None
+        assert made.read_bytes() == (reference / made.relative_to(out)).read_bytes()
+    assert [p for p in out.rglob("*") if p.name.startswith(scratch.PARTIAL) or p.suffix == ".tmp"] == []
