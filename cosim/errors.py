@@ -61,7 +61,7 @@ class CosimOSError(CosimError, OSError):
 
     @property
     def exit_status(self) -> int:
-        """1 for the environment (:data:`ENVIRONMENT_ERRNOS`), 2 for the user's input (a name too long, no such file)."""
+        """1 for the environment (:data:`ENVIRONMENT_ERRNOS`), 2 for the user's input (a name too long...)."""
         return 1 if self.errno in ENVIRONMENT_ERRNOS else 2
 
     def __str__(self):

@@ -13,7 +13,7 @@ from typing import Dict, Iterable, Optional, Tuple, Union
 import numpy as np
 
 from .algorithm import ALGORITHMS
-from .errors import CosimError, CosimTypeError
+from .errors import CosimError, CosimTypeError, quoted
 from .limits import MAX_STEPS
 from .ssp import suggest
 from .system import parse_override
@@ -83,7 +83,7 @@ def _mapping(value, argument: str, of: str) -> Iterable[Tuple[str, object]]:
 
 def _parameter(name: str, value) -> Value:
     if "=" in name or "." not in name:
-        raise CosimError(f"parameters: '{name}' is not a component.variable name")
+        raise CosimError(f"parameters: {quoted(name)} is not a component.variable name")
     if _is_bool(value):
         return bool(value)
     if isinstance(value, numbers.Integral):
@@ -192,8 +192,9 @@ class RunOptions:
         if not isinstance(self.algorithm, str):
             raise CosimTypeError(f"algorithm must be a str, got {_kind(self.algorithm)}")
         if self.algorithm not in ALGORITHMS:
-            raise CosimError(f"unknown algorithm '{self.algorithm}' (choose {', '.join(ALGORITHMS)})")
-        put("component_steps", tuple((name, _seconds(value, f"component_steps: {name}", f"step of component '{name}'"))
+            raise CosimError(f"unknown algorithm {quoted(self.algorithm)} (choose {', '.join(ALGORITHMS)})")
+        put("component_steps", tuple((name, _seconds(value, f"component_steps: {name}",
+                                                     f"step of component {quoted(name)}"))
                                      for name, value in _mapping(self.component_steps, "component_steps",
                                                                  "component names to seconds")))
         put("outputs", _names(self.outputs, "outputs"))
@@ -230,7 +231,7 @@ def run_options(options: Optional[RunOptions] = None, **changes) -> RunOptions:
     """``options`` with ``changes`` (or the defaults with them), checked; an unknown option is refused naming it."""
     for name in changes:
         if name not in _FIELDS:
-            raise CosimTypeError(f"unknown run option '{name}'{suggest(name, _FIELDS)}")
+            raise CosimTypeError(f"unknown run option {quoted(name)}{suggest(name, _FIELDS)}")
     if options is None:
         return RunOptions(**changes)
     if not isinstance(options, RunOptions):

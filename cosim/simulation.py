@@ -25,7 +25,7 @@ import numpy as np
 from . import checkpoint as checkpoints
 from . import interruption, outputs, ssp
 from .algorithm import ALGORITHMS, step_ratios
-from .errors import CosimError, CosimOSError, CosimTypeError, os_errors
+from .errors import CosimError, CosimOSError, CosimTypeError, os_errors, quoted
 from .execution import Execution
 from .interruption import InterruptionCheck
 from .limits import MAX_STEPS
@@ -354,7 +354,7 @@ def _check_outputs(system, names: Sequence[str]) -> None:
     known = [f"{name}.{port}" for name, slave in system.slaves.items() for port in slave.outputs.ports]
     for name in names:
         if name not in known:
-            raise CosimError(f"output variable '{name}' is not an output of the system{ssp.suggest(name, known)}")
+            raise CosimError(f"output variable {quoted(name)} is not an output of the system{ssp.suggest(name, known)}")
 
 
 def _parameters(system) -> Dict[str, Dict[str, object]]:

@@ -96,7 +96,7 @@ class SystemStructure:
     def parameter_set(self, name: str) -> Dict[str, ParameterValue]:
         if name not in self.parameter_sets:
             where = self.source.name if self.source is not None else self.name
-            raise CosimError(f"{where}: no parameter set '{name}' in the SSP{suggest(name, self.parameter_sets)}")
+            raise CosimError(f"{where}: no parameter set {quoted(name)} in the SSP{suggest(name, self.parameter_sets)}")
         return self.ssv(self.parameter_sets[name])
 
     def ssv(self, source: str) -> Dict[str, ParameterValue]:
@@ -200,11 +200,33 @@ def _tag(prefix: str, name: str) -> str:
     return f"{{{NS[prefix]}}}{name}"
 
 
+def check_name(name: str, what: str, component: bool = False) -> str:
+    """``name`` if every command can address it as ``component.variable``; else a :class:`CosimError` naming it.
+
+    Every address (``--set``, ``parameters``, ``outputs``, a CSV column, an
+    ``.ssv`` of the system) is split at its first ``.``, and ``--set`` at its
+    first ``=``: so a component name holds no ``.``, no name holds ``=``, a
+    character that is not printable (a newline would split a message) or
+    blanks around it.  Spaces, commas, quotes and non-ASCII letters are kept.
+    """
+    refused = [character for character in ("." if component else "") + "=" if character in name]
+    refused += sorted({character for character in name if not character.isprintable()})
+    if refused:
+        return _refuse_name(name, what, f"it contains {', '.join(repr(c) for c in refused)}")
+    if name != name.strip():
+        return _refuse_name(name, what, "it begins or ends with a blank")
+    return name
+
+
+def _refuse_name(name: str, what: str, why: str):
+    raise CosimError(f"{what} {quoted(name)} cannot be addressed as component.variable: {why}; rename it")
+
+
 def _archive_path(source: str, what: str) -> str:
     """``source`` if it names a member inside the archive; refuse absolute paths and ``..``."""
     name = PurePosixPath(source)
     if name.is_absolute() or ".." in name.parts or "\\" in source or ":" in source or not name.parts:
-        raise CosimError(f"SystemStructure.ssd: {what} '{source}' is not a path inside the archive")
+        raise CosimError(f"SystemStructure.ssd: {what} {quoted(source)} is not a path inside the archive")
     return source
 
 
@@ -222,7 +244,9 @@ def _connector(element: ET.Element, owner: str) -> Connector:
     name = element.get("name")
     kind = element.get("kind")
     if not name or kind not in ("input", "output", "parameter", "calculatedParameter", "inout"):
-        raise CosimError(f"SystemStructure.ssd: connector '{name}' of '{owner}' has an invalid kind '{kind}'")
+        raise CosimError(f"SystemStructure.ssd: connector {quoted(name)} of {quoted(owner)} has an invalid kind "
+                         f"{quoted(kind)}")
+    check_name(name, f"SystemStructure.ssd: connector of {quoted(owner)}")
     type_name, unit = None, None
     for type_candidate in TYPES:
         typed = element.find(f"ssc:{type_candidate}", NS)
@@ -256,13 +280,14 @@ def read_ssd(path: Path) -> SystemDescription:
         if not name or not source:
             raise CosimError(f"{path.name}: a Component lacks its name or source")
         if name in components:
-            raise CosimError(f"{path.name}: duplicate component name '{name}'")
-        _archive_path(source, f"the source of component '{name}'")
+            raise CosimError(f"{path.name}: duplicate component name {quoted(name)}")
+        check_name(name, f"{path.name}: component", component=True)
+        _archive_path(source, f"the source of component {quoted(name)}")
         connectors = {}
         for connector_element in element.findall("ssd:Connectors/ssd:Connector", NS):
             connector = _connector(connector_element, name)
             connectors[connector.name] = connector
-        components[name] = Component(name, source, connectors, _bindings(element, f"component '{name}'"))
+        components[name] = Component(name, source, connectors, _bindings(element, f"component {quoted(name)}"))
     connections = []
     for element in system.findall("ssd:Connections/ssd:Connection", NS):
         attributes = [element.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
@@ -272,7 +297,7 @@ def read_ssd(path: Path) -> SystemDescription:
         for element_name in (attributes[0], attributes[2]):
             if element_name not in components:
                 raise CosimError(f"{path.name}: connection {Connection(*attributes)} names unknown component "
-                                 f"'{element_name}'{suggest(element_name, components)}")
+                                 f"{quoted(element_name)}{suggest(element_name, components)}")
         connections.append(Connection(*attributes))
     experiment = {}
     default = root.find("ssd:DefaultExperiment", NS)
@@ -326,8 +351,8 @@ def read_ssv(path: Path) -> Dict[str, ParameterValue]:
         kind = typed[0].tag.split("}")[1]
         text = typed[0].get("value")
         if text is None:
-            raise CosimError(f"{path.name}: parameter '{name}' has no value")
-        values[name] = ParameterValue(kind, convert(text, kind, f"{path.name}: parameter '{name}'"), typed[0].get("unit"))
+            raise CosimError(f"{path.name}: parameter {quoted(name)} has no value")
+        values[name] = ParameterValue(kind, convert(text, kind, f"{path.name}: parameter {quoted(name)}"), typed[0].get("unit"))
     return values
 
 
@@ -365,7 +390,7 @@ def check_archive(archive: zipfile.ZipFile, archive_path: Path, allowance: Optio
         name = PurePosixPath(member.filename)
         if not name.parts or name.is_absolute() or ".." in name.parts or "\\" in member.filename \
                 or ":" in name.parts[0]:
-            raise CosimError(f"{archive_path.name}: member '{member.filename}' would be extracted outside the archive folder")
+            raise CosimError(f"{archive_path.name}: member {quoted(member.filename)} would be extracted outside the archive folder")
     return unpacked
 
 
@@ -445,7 +470,7 @@ def load(path) -> SystemStructure:
         name, components, connections, system_bindings, experiment = read_ssd(ssd)
         for component in components.values():
             if not (folder / component.source).is_file():
-                raise CosimError(f"{path.name}: component '{component.name}' refers to '{component.source}', "
+                raise CosimError(f"{path.name}: component {quoted(component.name)} refers to {quoted(component.source)}, "
                                  "which is not in the archive")
         parameter_sets = {p.stem: p.relative_to(folder).as_posix() for p in sorted(folder.glob("resources/*.ssv"))}
         return SystemStructure(name, folder, components, connections, system_bindings,

@@ -131,13 +131,16 @@ def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]
         for element, connector, direction in ((connection.start_element, connection.start_connector, "output"),
                                               (connection.end_element, connection.end_connector, "input")):
             if element not in slaves:
-                raise CosimError(f"SystemStructure.ssd: connection {connection} names unknown component '{element}'")
+                raise CosimError(f"SystemStructure.ssd: connection {connection} names unknown component "
+                                 f"{quoted(element)}")
             if connector not in structure.components[element].connectors:
                 raise CosimError(f"SystemStructure.ssd: connection {connection} names unknown connector "
-                                 f"'{element}.{connector}'{suggest(connector, structure.components[element].connectors)}")
+                                 f"{quoted(element + '.' + connector)}"
+                                 f"{suggest(connector, structure.components[element].connectors)}")
             buffers = slaves[element].outputs if direction == "output" else slaves[element].inputs
             if connector not in buffers.ports:
-                raise CosimError(f"SystemStructure.ssd: connection {connection}: '{element}.{connector}' is not an "
+                raise CosimError(f"SystemStructure.ssd: connection {connection}: "
+                                 f"{quoted(element + '.' + connector)} is not an "
                                  f"{direction} of the FMU")
         source = slaves[connection.start_element].outputs.ports[connection.start_connector]
         target = slaves[connection.end_element].inputs.ports[connection.end_connector]
@@ -209,13 +212,15 @@ def _check_connectors(structure: SystemStructure, slaves: Dict[str, Slave]) -> N
         for connector in component.connectors.values():
             variable = slaves[name].variables.get(connector.name)
             if variable is None:
-                raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' is not a variable of "
+                raise CosimError(f"SystemStructure.ssd: connector {quoted(name + '.' + connector.name)} "
+                                 f"is not a variable of "
                                  f"{Path(component.source).name}")
             if connector.type is not None and connector.type != variable.type:
-                raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' is {connector.type} but "
+                raise CosimError(f"SystemStructure.ssd: connector {quoted(name + '.' + connector.name)} "
+                                 f"is {connector.type} but "
                                  f"the FMU variable is {variable.type}")
             if connector.unit is not None and connector.unit != variable.unit:
-                raise CosimError(f"SystemStructure.ssd: connector '{name}.{connector.name}' has unit "
+                raise CosimError(f"SystemStructure.ssd: connector {quoted(name + '.' + connector.name)} has unit "
                                  f"{connector.unit!r} but the FMU variable has {variable.unit!r}")
 
 
@@ -249,6 +254,8 @@ def build_system(structure: SystemStructure, parameter_set: Optional[str] = None
                 allowance -= unzipped[component.source][2]
             description, directory, _ = unzipped[component.source]
             slaves[name] = Slave(name, description, directory, log)
+            for variable in slaves[name].variables:  # the FMU's names, as the SSD's: addressable or refused
+                ssp.check_name(variable, f"{component.source}: variable")
         _check_connectors(structure, slaves)
         links = _check_connection_types(structure, slaves)
         _warn_open_inputs(structure, slaves, log)
@@ -305,27 +312,29 @@ def _apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple]) -> Dic
     for name, (value, kind, unit, origin) in values.items():
         component, _, variable_name = name.partition(".")
         if component not in slaves:
-            raise CosimError(f"{origin}: parameter '{name}' names unknown component '{component}'"
+            raise CosimError(f"{origin}: parameter {quoted(name)} names unknown component {quoted(component)}"
                              f"{suggest(component, slaves)}")
         variable = slaves[component].variables.get(variable_name)
         if variable is None:
             parameters = [v for v, d in slaves[component].variables.items() if d.causality == "parameter"]
-            raise CosimError(f"{origin}: parameter '{name}': {component} has no variable '{variable_name}'"
+            raise CosimError(f"{origin}: parameter {quoted(name)}: {quoted(component)} has no variable "
+                             f"{quoted(variable_name)}"
                              f"{suggest(variable_name, parameters)}")
         if variable.causality not in _PARAMETER_CAUSALITIES:
-            raise CosimError(f"{origin}: '{name}' is an {variable.causality}, not a parameter")
+            raise CosimError(f"{origin}: {quoted(name)} is an {variable.causality}, not a parameter")
         if kind is None:  # text from --set
             value = convert(value, variable.type, f"{origin} {name}")
         elif kind != variable.type and not (kind == "Integer" and variable.type == "Real"):
-            raise CosimError(f"{origin}: parameter '{name}' is given as {kind} but the variable is {variable.type}")
+            raise CosimError(f"{origin}: parameter {quoted(name)} is given as {kind} but the variable is "
+                             f"{variable.type}")
         if unit is not None and unit != variable.unit:
-            raise CosimError(f"{origin}: parameter '{name}' is given in {unit!r} but the variable is in "
+            raise CosimError(f"{origin}: parameter {quoted(name)} is given in {unit!r} but the variable is in "
                              f"{variable.unit!r}")
         if variable.type == "Real":
             value = float(value)
         elif variable.type == "Integer":
-            value = ssp.check_integer(value, f"{origin}: parameter '{name}'")
-        _check_range(variable, value, f"{origin}: parameter '{name}'")
+            value = ssp.check_integer(value, f"{origin}: parameter {quoted(name)}")
+        _check_range(variable, value, f"{origin}: parameter {quoted(name)}")
         slaves[component].set_start_value(variable_name, value)
         applied[name] = value
     return applied

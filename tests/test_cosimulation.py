@@ -121,7 +121,7 @@ def test_fmu_state_restores_the_run_bit_for_bit(ssp_path):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("vehicle.no_such_thing=1", "vehicle has no variable 'no_such_thing'"),
+    ("vehicle.no_such_thing=1", "'vehicle' has no variable 'no_such_thing'"),
     ("nobody.mass=1", "unknown component 'nobody'"),
     ("vehicle.attitude=1", "is an output, not a parameter"),
     ("vehicle.mass=heavy", "'heavy' is not a number"),

@@ -167,3 +167,24 @@ def test_four_concurrent_builds_into_one_folder_all_succeed_with_the_same_bytes(
             assert archive.testzip() is None
         assert made.read_bytes() == (reference / made.relative_to(out)).read_bytes()
     assert [p for p in out.rglob("*") if p.name.startswith(scratch.PARTIAL) or p.suffix == ".tmp"] == []
+
+
+def test_a_full_disk_during_a_campaign_is_one_line_status_1_and_its_journal_stays_readable(tmp_path, ssp_path):
+    from cosim_campaign.journal import read_journal
+
+    with _tmpfs(tmp_path / "full", "8k") as full:  # two pages: the journal fills them within the 40 runs
+        source = tmp_path / "full.toml"
+        source.write_text(f"""
+[campaign]
+ssp = "{ssp_path.as_posix()}"
+stop_time = 30.0
+runs = 40
+seed = 1
+seeds = ["sensor.seed"]
+metrics = ["qbar_rms_20_30"]
+output = "{full.as_posix()}"
+""", encoding="utf-8")
+        completed = _cosim("campaign", source, "--no-progress", "--workers", "1")
+        _one_line(completed, 1, f"writing {full / 'runs.jsonl'}: No space left on device (ENOSPC)")
+        records = read_journal(full / "runs.jsonl")
+        assert 5 < len(records) < 40 and {record["status"] for record in records.values()} == {"ok"}

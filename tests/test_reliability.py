@@ -244,7 +244,7 @@ def test_a_bad_fmu_is_refused_in_one_line(ssp_path, tmp_path, capsys, case):
 
 PARAMETER_CASES = [
     ("nothing.mass=1", "parameter 'nothing.mass' names unknown component 'nothing'"),
-    ("vehicle.colour=1", "vehicle has no variable 'colour'"),
+    ("vehicle.colour=1", "'vehicle' has no variable 'colour'"),
     ("vehicle.attitude=1", "'vehicle.attitude' is an output, not a parameter"),
     ("vehicle.seed=1.5", "'1.5' is not an integer"),
     ("controller.estimate_cm=maybe", "'maybe' is not a Boolean"),

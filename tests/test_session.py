@@ -39,7 +39,7 @@ def test_a_failed_run_is_the_fresh_error_and_the_next_run_is_fresh(ssp_path):
         session.simulate(stop_time=5.0, parameters={"sensor.seed": 9})
         for bad, message in (({"controller.sample_period": 0.52}, "controller: doStep failed at t = 0.5 s"),
                              ({"vehicle.mass": -1}, "mass must be positive"),
-                             ({"vehicle.colour": 1}, "vehicle has no variable 'colour'")):
+                             ({"vehicle.colour": 1}, "'vehicle' has no variable 'colour'")):
             with pytest.raises(CosimError) as fresh:
                 simulate(ssp_path, stop_time=2.0, parameters=bad)
             with pytest.raises(CosimError, match=message) as reused:
