@@ -52,9 +52,17 @@ def run_campaign(campaign: Campaign, ssp_path, backend=None, progress: bool = Tr
     retry_failed : run again the runs stored as failed instead of skipping them
     plots : write the plots (metric against each varied parameter, P(requirement met))
     max_runs : refuse a campaign of more runs
+
+    An operating-system error (a full disk) is a :class:`cosim.errors.CosimOSError`; the journal keeps every
+    run stored before it.
     """
-    backend = backend or LocalBackend()
-    ssp_path = Path(ssp_path)
+    with os_errors(campaign.output / JOURNAL, "writing"):  # a write on an open file names no path: the journal's
+        return _checked_run(campaign, Path(ssp_path), backend or LocalBackend(), progress, retry_failed, plots,
+                            max_runs)
+
+
+def _checked_run(campaign: Campaign, ssp_path: Path, backend, progress: bool, retry_failed: bool, plots: bool,
+                 max_runs: int) -> CampaignResult:
     if not ssp_path.is_file():
         raise CosimError(f"{campaign.source.name}: no such SSP file {ssp_path}")
     check_size(campaign, max_runs)
@@ -65,8 +73,7 @@ def run_campaign(campaign: Campaign, ssp_path, backend=None, progress: bool = Tr
     ssp_bytes = ssp_path.read_bytes()
     specs = run_specs(campaign, hashlib.sha256(ssp_bytes).hexdigest())
     preflight(campaign, ssp_path, specs)
-    with os_errors(campaign.output / JOURNAL, "writing"), outputs.hold(campaign.output,
-                                                                       f"{campaign.source.name}: output"):
+    with outputs.hold(campaign.output, f"{campaign.source.name}: output"):
         return _run(campaign, ssp_bytes, specs, backend, progress, retry_failed, plots)
 
 

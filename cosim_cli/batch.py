@@ -102,6 +102,8 @@ def bench_command(arguments) -> None:
     out = Path(arguments.out) if arguments.out is not None else new_folder("bench")
     outputs.check_folder(out, "--out")
     ssp_path = Path(arguments.ssp) if arguments.ssp else build.build_all()[1]
+    outputs.check_distinct([("SSP", ssp_path)], [("--out", out / name) for name in (outputs.LOCK, "bench.json",
+                                                                                     "bench.md")])
     with outputs.hold(out, "--out"):
         bench.run_benchmark(ssp_path, out, repetitions=arguments.repetitions, quick=arguments.quick,
                             campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours)

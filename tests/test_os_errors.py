@@ -71,10 +71,12 @@ def test_a_full_disk_during_a_run_is_one_line_status_1_and_the_partial_csv_ends_
         assert not (full / ".cosim.lock").exists()
 
 
-def test_the_api_raises_a_cosim_os_error_carrying_errno_and_path(tmp_path, ssp_path):
+@pytest.mark.parametrize("outputs", [None, ("vehicle.attitude",)], ids=["compiled loop", "python recorder"])
+def test_the_api_raises_a_cosim_os_error_carrying_errno_and_path(tmp_path, ssp_path, outputs):
+    # every output at every step is recorded by the compiled loop; a chosen few by the recorder in Python
     with _tmpfs(tmp_path / "full", "256k") as full:
         with pytest.raises(CosimOSError) as raised:
-            simulate(ssp_path, stop_time=200.0, output=full / "r.csv")
+            simulate(ssp_path, stop_time=2000.0, output=full / "r.csv", outputs=outputs)
         assert isinstance(raised.value, OSError) and isinstance(raised.value, CosimError)
         assert raised.value.errno == errno.ENOSPC and "r.csv" in str(raised.value.filename)
         assert "\n" not in str(raised.value)
