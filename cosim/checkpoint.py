@@ -28,7 +28,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .errors import CosimError
+from .errors import CosimError, quoted
 
 __all__ = ["CONFIGURATION", "Checkpoint", "FORMAT", "check_configuration", "file_digest", "load", "save"]
 
@@ -102,10 +102,10 @@ def save(path, checkpoint: Checkpoint) -> Path:
 
 def _array(archive, key: str, dtype, dimensions: int, path: Path) -> np.ndarray:
     if key not in archive.files:
-        raise CosimError(f"{path.name}: not a complete checkpoint (array '{key}' is missing)")
+        raise CosimError(f"{path.name}: not a complete checkpoint (array {quoted(key)} is missing)")
     array = archive[key]
     if (dtype is not None and array.dtype != dtype) or array.ndim != dimensions:
-        raise CosimError(f"{path.name}: checkpoint array '{key}' is {array.dtype} with {array.ndim} dimensions, "
+        raise CosimError(f"{path.name}: checkpoint array {quoted(key)} is {array.dtype} with {array.ndim} dimensions, "
                          f"expected {np.dtype(dtype).name if dtype is not None else 'numbers'} with {dimensions}")
     return array
 
@@ -124,16 +124,16 @@ def _check_members(path: Path) -> None:
     with zipfile.ZipFile(path) as archive:
         for member in archive.infolist():
             if member.compress_type != zipfile.ZIP_STORED:
-                raise CosimError(f"{path.name}: checkpoint array '{member.filename}' is compressed; cosim writes "
+                raise CosimError(f"{path.name}: checkpoint array {quoted(member.filename)} is compressed; cosim writes "
                                  "them stored, so the file's size bounds what it takes to read")
             with archive.open(member) as stream:
                 version = np.lib.format.read_magic(stream)
                 if version not in _HEADER_READERS:  # 3.0 is for structured arrays with non-ASCII names: not ours
-                    raise ValueError(f"array '{member.filename}' has .npy format {version}")
+                    raise ValueError(f"array {quoted(member.filename)} has .npy format {version}")
                 shape, _, dtype = _HEADER_READERS[version](stream)
                 needed = math.prod(shape) * dtype.itemsize
                 if dtype.hasobject or needed != member.file_size - stream.tell():
-                    raise CosimError(f"{path.name}: checkpoint array '{member.filename}' declares {needed} bytes "
+                    raise CosimError(f"{path.name}: checkpoint array {quoted(member.filename)} declares {needed} bytes "
                                      f"of {dtype} but holds {member.file_size - stream.tell()}")
 
 
@@ -158,7 +158,7 @@ def load(path) -> Checkpoint:
                 raise CosimError(f"{path.name}: checkpoint field 'slaves' is {names!r}, not a list of names")
             for key, valid in CONFIGURATION.items():
                 if key not in header or not valid(header[key]):
-                    raise CosimError(f"{path.name}: checkpoint field '{key}' is "
+                    raise CosimError(f"{path.name}: checkpoint field {quoted(key)} is "
                                      f"{repr(header[key]) if key in header else 'missing'}")
             states = {name: _array(archive, f"state.{index}", np.uint8, 1, path).tobytes()
                       for index, name in enumerate(names)}

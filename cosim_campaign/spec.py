@@ -110,7 +110,7 @@ def _fail(where: str, message: str):
 def _parameter_name(name: str, where: str) -> str:
     component, dot, variable = name.partition(".")
     if not dot or not component or not variable:
-        _fail(where, f"'{name}' is not a component.variable name")
+        _fail(where, f"{quoted(name)} is not a component.variable name")
     return name
 
 
@@ -125,39 +125,39 @@ def _number_setting(table: dict, key: str, where: str, kind=float, default=None,
         return default
     value = table[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and not isinstance(value, int)):
-        _fail(where, f"'{key}' must be {'an integer' if kind is int else 'a number'}, got {value!r}")
+        _fail(where, f"{quoted(key)} must be {'an integer' if kind is int else 'a number'}, got {value!r}")
     if not math.isfinite(value):
-        _fail(where, f"'{key}' must be a finite number, got {value!r}")
+        _fail(where, f"{quoted(key)} must be a finite number, got {value!r}")
     if positive and not value > 0:
-        _fail(where, f"'{key}' must be positive, got {value!r}")
+        _fail(where, f"{quoted(key)} must be positive, got {value!r}")
     return kind(value)
 
 
 def _distribution(name: str, spec, where: str) -> Distribution:
     if not isinstance(spec, dict):
-        _fail(where, f"distribution '{name}' must be a table such as {{ kind = \"normal\", mean = 0, std = 1 }}")
+        _fail(where, f"distribution {quoted(name)} must be a table such as {{ kind = \"normal\", mean = 0, std = 1 }}")
     kind = spec.get("kind")
     if kind not in DISTRIBUTIONS:
-        _fail(where, f"distribution '{name}' has kind {kind!r} (choose {', '.join(DISTRIBUTIONS)})")
+        _fail(where, f"distribution {quoted(name)} has kind {kind!r} (choose {', '.join(DISTRIBUTIONS)})")
     expected = set(DISTRIBUTIONS[kind]) | {"kind", "seed"}
     unknown = sorted(set(spec) - expected)
     missing = [key for key in DISTRIBUTIONS[kind] if key not in spec]
     if unknown or missing:
-        _fail(where, f"distribution '{name}' ({kind}) needs {', '.join(DISTRIBUTIONS[kind])}"
+        _fail(where, f"distribution {quoted(name)} ({kind}) needs {', '.join(DISTRIBUTIONS[kind])}"
                      + (f"; unknown {', '.join(unknown)}" if unknown else ""))
     if kind == "choice":
         values = spec["values"]
         if not isinstance(values, list) or not values:
-            _fail(where, f"distribution '{name}': 'values' must be a non-empty list")
-        arguments = (tuple(_scalar(v, f"{where}: distribution '{name}'") for v in values),)
+            _fail(where, f"distribution {quoted(name)}: 'values' must be a non-empty list")
+        arguments = (tuple(_scalar(v, f"{where}: distribution {quoted(name)}") for v in values),)
     else:
-        arguments = tuple(_number_setting(spec, key, f"{where}: distribution '{name}'", positive=False)
+        arguments = tuple(_number_setting(spec, key, f"{where}: distribution {quoted(name)}", positive=False)
                           for key in DISTRIBUTIONS[kind])
         if kind == "normal" and arguments[1] < 0 or kind == "uniform" and not arguments[0] < arguments[1]:
-            _fail(where, f"distribution '{name}': invalid arguments {arguments}")
-    seed = _number_setting(spec, "seed", f"{where}: distribution '{name}'", kind=int, positive=False)
+            _fail(where, f"distribution {quoted(name)}: invalid arguments {arguments}")
+    seed = _number_setting(spec, "seed", f"{where}: distribution {quoted(name)}", kind=int, positive=False)
     if seed is not None and seed < 0:
-        _fail(where, f"distribution '{name}': seed must not be negative")
+        _fail(where, f"distribution {quoted(name)}: seed must not be negative")
     return Distribution(name, kind, arguments, seed)
 
 
@@ -199,13 +199,13 @@ def load_campaign(path) -> Campaign:
     here = f"{where} [campaign]"
     unknown = sorted(set(settings) - _CAMPAIGN_KEYS)
     if unknown:
-        _fail(here, f"unknown key '{unknown[0]}'{ssp.suggest(unknown[0], _CAMPAIGN_KEYS)}")
+        _fail(here, f"unknown key {quoted(unknown[0])}{ssp.suggest(unknown[0], _CAMPAIGN_KEYS)}")
     folder = path.resolve().parent
 
     def text(key, default=None):
         value = settings.get(key, default)
         if value is not None and not isinstance(value, str):
-            _fail(here, f"'{key}' must be a string, got {value!r}")
+            _fail(here, f"{quoted(key)} must be a string, got {value!r}")
         return value
 
     metrics = settings.get("metrics")
@@ -213,7 +213,7 @@ def load_campaign(path) -> Campaign:
         _fail(here, "'metrics' must be a non-empty list of metric names")
     for metric in metrics:
         if metric_unit(metric) is None:
-            _fail(here, f"unknown metric '{metric}'{ssp.suggest(metric, RUN_METRICS)}; over a window: "
+            _fail(here, f"unknown metric {quoted(metric)}{ssp.suggest(metric, RUN_METRICS)}; over a window: "
                         f"{', '.join(WINDOW_METRICS)}, as e.g. qbar_rms_200_500")
     seeds = settings.get("seeds", [])
     if not isinstance(seeds, list) or not all(isinstance(s, str) for s in seeds):
@@ -245,7 +245,7 @@ def load_campaign(path) -> Campaign:
     for name, values in table("grid").items():
         _parameter_name(name, f"{where} [grid]")
         if not isinstance(values, list) or not values:
-            _fail(f"{where} [grid]", f"'{name}' must be a non-empty list of values")
+            _fail(f"{where} [grid]", f"{quoted(name)} must be a non-empty list of values")
         grid[name] = tuple(_scalar(v, f"{where} [grid] {name}") for v in values)
     distributions = tuple(_distribution(_parameter_name(n, f"{where} [distributions]"), spec,
                                         f"{where} [distributions]")
@@ -255,7 +255,7 @@ def load_campaign(path) -> Campaign:
                          + [(d.parameter, "[distributions]") for d in distributions]
                          + [(_parameter_name(n, f"{here} seeds"), "seeds") for n in seeds]):
         if name in seen:
-            _fail(where, f"'{name}' is given in both {seen[name]} and {origin}")
+            _fail(where, f"{quoted(name)} is given in both {seen[name]} and {origin}")
         seen[name] = origin
     ssp_text = text("ssp")
     return Campaign(
@@ -303,12 +303,12 @@ def check_parameters(campaign: Campaign, ssp_path) -> Campaign:
         structure.close()
     where = campaign.source.name
     if campaign.parameter_set is not None and campaign.parameter_set not in parameter_sets:
-        _fail(where, f"parameter_set '{campaign.parameter_set}' is not in {Path(ssp_path).name}"
+        _fail(where, f"parameter_set {quoted(campaign.parameter_set)} is not in {Path(ssp_path).name}"
                      f"{ssp.suggest(campaign.parameter_set, parameter_sets)}")
     short = too_short(campaign.metrics, stop_time)
     if short:
         name, end = short[0]
-        _fail(where, f"metric '{name}' needs a run to {end:g} s, the campaign's runs end at {stop_time:g} s")
+        _fail(where, f"metric {quoted(name)} needs a run to {end:g} s, the campaign's runs end at {stop_time:g} s")
     values = ([(n, [v]) for n, v in campaign.parameters.items()] + list(campaign.grid.items())
               + [(d.parameter, list(d.arguments[0]) if d.kind == "choice" else [0.0]) for d in campaign.distributions]
               + [(n, [0]) for n in campaign.seed_parameters])
@@ -317,17 +317,17 @@ def check_parameters(campaign: Campaign, ssp_path) -> Campaign:
         variable = variables.get(name)
         if variable is None:
             parameters = [n for n, v in variables.items() if v.causality == "parameter"]
-            _fail(where, f"'{name}' is not a variable of the SSP's components{ssp.suggest(name, parameters)}")
+            _fail(where, f"{quoted(name)} is not a variable of the SSP's components{ssp.suggest(name, parameters)}")
         if variable.causality != "parameter":
-            _fail(where, f"'{name}' is an {variable.causality}, not a parameter")
+            _fail(where, f"{quoted(name)} is an {variable.causality}, not a parameter")
         if name in campaign.seed_parameters and variable.type != "Integer":
-            _fail(where, f"seed parameter '{name}' is {variable.type}, not Integer")
+            _fail(where, f"seed parameter {quoted(name)} is {variable.type}, not Integer")
         for value in candidates:
             if isinstance(value, bool) != (variable.type == "Boolean") or (
                     variable.type == "Integer" and not isinstance(value, int)):
-                _fail(where, f"'{name}' is {variable.type}, got {value!r}")
+                _fail(where, f"{quoted(name)} is {variable.type}, got {value!r}")
             if variable.type == "Integer":
-                ssp.check_integer(value, f"{where}: '{name}'")
+                ssp.check_integer(value, f"{where}: {quoted(name)}")
         kinds[name] = variable.type
 
     def typed(name, value):
