@@ -25,7 +25,7 @@ import numpy as np
 from . import checkpoint as checkpoints
 from . import interruption, outputs, ssp
 from .algorithm import ALGORITHMS, step_ratios
-from .errors import CosimError, CosimTypeError
+from .errors import CosimError, CosimOSError, CosimTypeError, os_errors, quoted
 from .execution import Execution
 from .interruption import InterruptionCheck
 from .limits import MAX_STEPS
@@ -78,7 +78,11 @@ def time_grid(structure: ssp.SystemStructure, stop_time: Optional[float], step_s
     if steps > max_steps:
         raise CosimError(f"{name}: {stop!r} s in steps of {step!r} s is {steps:.3g} communication steps, more than "
                          f"the limit of {max_steps} (raise it with max_steps, or --max-steps on the command line)")
-    return float(step), float(stop), _ticks(structure.start_time, step, "start time"), _ticks(stop, step, "stop time")
+    start_tick, stop_tick = _ticks(structure.start_time, step, "start time"), _ticks(stop, step, "stop time")
+    if stop_tick <= start_tick:  # within the tolerance of _ticks, yet no step at all: nothing would run
+        raise CosimError(f"{name}: stop time {stop!r} s is less than one communication step of {step!r} s after "
+                         f"the start time {structure.start_time!r} s")
+    return float(step), float(stop), start_tick, stop_tick
 
 
 def _named(error: CosimError, structure: ssp.SystemStructure) -> CosimError:
@@ -116,7 +120,9 @@ def simulate(ssp_path, options: Optional[RunOptions] = None, *, observers: Seque
     CosimError
         For every mistake in the input and every FMU failure, with a one-line message
         naming the ``.ssp``; a :class:`cosim.errors.FmuError` for an FMU failure, a
-        :class:`cosim.errors.CosimTypeError` for an option of a wrong type.
+        :class:`cosim.errors.CosimTypeError` for an option of a wrong type, a
+        :class:`cosim.errors.CosimOSError` (also an ``OSError``, with its ``errno`` and
+        path) for a failure of the system: a full disk, the file-size limit...
     Interrupted
         SIGINT (or SIGTERM where the caller turned it into an exception) arrived:
         taken between two steps (within interruption.CHECK_EVERY of them), never inside an FMU call.
@@ -185,17 +191,63 @@ class Session:
         return _checked_run(self, self.ssp_path, run_options(options, **changes), observers)
 
 
+def check_paths(read: Sequence, written: Sequence, checkpoint=None, resume=None) -> None:
+    """Refuse a file a run writes that is a file it reads or another file it writes, before it starts.
+
+    ``read`` and ``written`` hold ``(what, path)`` pairs, ``what`` naming the
+    argument or option in the message; ``checkpoint`` and ``resume`` are such
+    pairs or None.  A checkpoint written over the one the run resumes from is
+    allowed (the resume is read fully before the run writes anything); every
+    other pair is refused (:func:`cosim.outputs.check_distinct`).
+    """
+    read, written = list(read), list(written)
+    outputs.check_distinct(read + ([resume] if resume is not None else []), written)
+    outputs.check_distinct(read, written + ([checkpoint] if checkpoint is not None else []))
+
+
 def _checked_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
-    """The paths checked, signals deferred and the output folder held around one run."""
+    """The paths checked, signals deferred, the output folder held and OS errors one line, around one run."""
     if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence) \
             or not all(isinstance(observer, Observer) for observer in observers):
         raise CosimTypeError(f"observers must be a sequence of cosim.observers.Observer, got a "
                              f"{type(observers).__name__}")
+    # a write that fails on an open file names no path: most often the results stream's
+    written = partial_path(options.output) if options.output is not None else options.checkpoint
+    try:
+        with os_errors(written, "writing" if written is not None else ""):
+            return _held_run(session, ssp_path, options, observers)
+    except CosimOSError:
+        if options.output is not None:
+            _cut_after_last_row(partial_path(options.output))
+        raise
+
+
+def _cut_after_last_row(path: Path) -> None:
+    """Cut a results stream after its last complete row: a write that failed midway (a full disk) leaves part of one."""
+    try:
+        with open(path, "r+b") as stream:
+            end = stream.seek(0, os.SEEK_END)
+            while end > 0:
+                start = max(end - 65536, 0)
+                stream.seek(start)
+                newline = stream.read(end - start).rfind(b"\n")
+                if newline >= 0:
+                    stream.truncate(start + newline + 1)
+                    return
+                end = start
+    except OSError:  # nothing was streamed, or the file cannot be touched: nothing to keep valid
+        pass
+
+
+def _held_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
     output = options.output
-    for path, what in ((output, "output"), (output and partial_path(output), "output"),
-                       (options.checkpoint, "checkpoint")):
-        if path is not None:
-            outputs.check_file(path, what)
+    written = [("output", output), ("output stream", partial_path(output)),
+               ("output folder's lock", output.parent / outputs.LOCK)] if output is not None else []
+    checkpoint = ("checkpoint", options.checkpoint) if options.checkpoint is not None else None
+    for what, path in written[:2] + ([checkpoint] if checkpoint else []):
+        outputs.check_file(path, what)
+    check_paths([("ssp_path", ssp_path)], written, checkpoint,
+                ("resume", options.resume) if options.resume is not None else None)
     saved = checkpoints.load(options.resume) if options.resume is not None else None
     with interruption.deferred(), (outputs.hold(output.parent, "output") if output is not None else nullcontext()):
         if session is not None:
@@ -302,7 +354,7 @@ def _check_outputs(system, names: Sequence[str]) -> None:
     known = [f"{name}.{port}" for name, slave in system.slaves.items() for port in slave.outputs.ports]
     for name in names:
         if name not in known:
-            raise CosimError(f"output variable '{name}' is not an output of the system{ssp.suggest(name, known)}")
+            raise CosimError(f"output variable {quoted(name)} is not an output of the system{ssp.suggest(name, known)}")
 
 
 def _parameters(system) -> Dict[str, Dict[str, object]]:

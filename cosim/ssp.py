@@ -9,7 +9,9 @@ inflates far beyond its own size.
 from __future__ import annotations
 
 import difflib
+import errno
 import math
+import os
 import re
 import tempfile
 import zipfile
@@ -21,7 +23,7 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Tuple
 from xml.etree import ElementTree as ET
 from xml.parsers import expat
 
-from .errors import CosimError
+from .errors import CosimError, CosimOSError, quoted
 from .limits import MAX_INFLATION, MAX_UNPACKED_BYTES, MAX_XML_BYTES, MAX_XML_DEPTH, MAX_XML_NODES
 from .scratch import process_folder
 
@@ -94,7 +96,7 @@ class SystemStructure:
     def parameter_set(self, name: str) -> Dict[str, ParameterValue]:
         if name not in self.parameter_sets:
             where = self.source.name if self.source is not None else self.name
-            raise CosimError(f"{where}: no parameter set '{name}' in the SSP{suggest(name, self.parameter_sets)}")
+            raise CosimError(f"{where}: no parameter set {quoted(name)} in the SSP{suggest(name, self.parameter_sets)}")
         return self.ssv(self.parameter_sets[name])
 
     def ssv(self, source: str) -> Dict[str, ParameterValue]:
@@ -198,11 +200,33 @@ def _tag(prefix: str, name: str) -> str:
     return f"{{{NS[prefix]}}}{name}"
 
 
+def check_name(name: str, what: str, component: bool = False) -> str:
+    """``name`` if every command can address it as ``component.variable``; else a :class:`CosimError` naming it.
+
+    Every address (``--set``, ``parameters``, ``outputs``, a CSV column, an
+    ``.ssv`` of the system) is split at its first ``.``, and ``--set`` at its
+    first ``=``: so a component name holds no ``.``, no name holds ``=``, a
+    character that is not printable (a newline would split a message) or
+    blanks around it.  Spaces, commas, quotes and non-ASCII letters are kept.
+    """
+    refused = [character for character in ("." if component else "") + "=" if character in name]
+    refused += sorted({character for character in name if not character.isprintable()})
+    if refused:
+        return _refuse_name(name, what, f"it contains {', '.join(repr(c) for c in refused)}")
+    if name != name.strip():
+        return _refuse_name(name, what, "it begins or ends with a blank")
+    return name
+
+
+def _refuse_name(name: str, what: str, why: str):
+    raise CosimError(f"{what} {quoted(name)} cannot be addressed as component.variable: {why}; rename it")
+
+
 def _archive_path(source: str, what: str) -> str:
     """``source`` if it names a member inside the archive; refuse absolute paths and ``..``."""
     name = PurePosixPath(source)
     if name.is_absolute() or ".." in name.parts or "\\" in source or ":" in source or not name.parts:
-        raise CosimError(f"SystemStructure.ssd: {what} '{source}' is not a path inside the archive")
+        raise CosimError(f"SystemStructure.ssd: {what} {quoted(source)} is not a path inside the archive")
     return source
 
 
@@ -220,7 +244,9 @@ def _connector(element: ET.Element, owner: str) -> Connector:
     name = element.get("name")
     kind = element.get("kind")
     if not name or kind not in ("input", "output", "parameter", "calculatedParameter", "inout"):
-        raise CosimError(f"SystemStructure.ssd: connector '{name}' of '{owner}' has an invalid kind '{kind}'")
+        raise CosimError(f"SystemStructure.ssd: connector {quoted(name)} of {quoted(owner)} has an invalid kind "
+                         f"{quoted(kind)}")
+    check_name(name, f"SystemStructure.ssd: connector of {quoted(owner)}")
     type_name, unit = None, None
     for type_candidate in TYPES:
         typed = element.find(f"ssc:{type_candidate}", NS)
@@ -254,13 +280,14 @@ def read_ssd(path: Path) -> SystemDescription:
         if not name or not source:
             raise CosimError(f"{path.name}: a Component lacks its name or source")
         if name in components:
-            raise CosimError(f"{path.name}: duplicate component name '{name}'")
-        _archive_path(source, f"the source of component '{name}'")
+            raise CosimError(f"{path.name}: duplicate component name {quoted(name)}")
+        check_name(name, f"{path.name}: component", component=True)
+        _archive_path(source, f"the source of component {quoted(name)}")
         connectors = {}
         for connector_element in element.findall("ssd:Connectors/ssd:Connector", NS):
             connector = _connector(connector_element, name)
             connectors[connector.name] = connector
-        components[name] = Component(name, source, connectors, _bindings(element, f"component '{name}'"))
+        components[name] = Component(name, source, connectors, _bindings(element, f"component {quoted(name)}"))
     connections = []
     for element in system.findall("ssd:Connections/ssd:Connection", NS):
         attributes = [element.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
@@ -270,7 +297,7 @@ def read_ssd(path: Path) -> SystemDescription:
         for element_name in (attributes[0], attributes[2]):
             if element_name not in components:
                 raise CosimError(f"{path.name}: connection {Connection(*attributes)} names unknown component "
-                                 f"'{element_name}'{suggest(element_name, components)}")
+                                 f"{quoted(element_name)}{suggest(element_name, components)}")
         connections.append(Connection(*attributes))
     experiment = {}
     default = root.find("ssd:DefaultExperiment", NS)
@@ -311,16 +338,21 @@ def read_ssv(path: Path) -> Dict[str, ParameterValue]:
     if root.tag != _tag("ssv", "ParameterSet"):
         raise CosimError(f"{path.name}: root element is {root.tag}, expected ssv:ParameterSet of SSP 1.0")
     values: Dict[str, ParameterValue] = {}
-    for parameter in root.findall("ssv:Parameters/ssv:Parameter", NS):
+    places: Dict[str, int] = {}
+    for place, parameter in enumerate(root.findall("ssv:Parameters/ssv:Parameter", NS), 1):
         name = parameter.get("name")
         typed = [child for child in parameter if child.tag in {_tag("ssv", t) for t in TYPES}]
         if not name or len(typed) != 1:
-            raise CosimError(f"{path.name}: parameter '{name}' needs a name and exactly one typed value")
+            raise CosimError(f"{path.name}: parameter {quoted(name)} needs a name and exactly one typed value")
+        if name in places:
+            raise CosimError(f"{path.name}: parameter {quoted(name)} is given twice, by its Parameter elements "
+                             f"{places[name]} and {place}; keep one")
+        places[name] = place
         kind = typed[0].tag.split("}")[1]
         text = typed[0].get("value")
         if text is None:
-            raise CosimError(f"{path.name}: parameter '{name}' has no value")
-        values[name] = ParameterValue(kind, convert(text, kind, f"{path.name}: parameter '{name}'"), typed[0].get("unit"))
+            raise CosimError(f"{path.name}: parameter {quoted(name)} has no value")
+        values[name] = ParameterValue(kind, convert(text, kind, f"{path.name}: parameter {quoted(name)}"), typed[0].get("unit"))
     return values
 
 
@@ -358,7 +390,7 @@ def check_archive(archive: zipfile.ZipFile, archive_path: Path, allowance: Optio
         name = PurePosixPath(member.filename)
         if not name.parts or name.is_absolute() or ".." in name.parts or "\\" in member.filename \
                 or ":" in name.parts[0]:
-            raise CosimError(f"{archive_path.name}: member '{member.filename}' would be extracted outside the archive folder")
+            raise CosimError(f"{archive_path.name}: member {quoted(member.filename)} would be extracted outside the archive folder")
     return unpacked
 
 
@@ -383,15 +415,39 @@ def archive_errors(path: Path) -> Iterator[None]:
     """Turn what reading a zip's members raises into a :class:`CosimError` naming ``path``."""
     try:
         yield
+    except CosimError:  # a CosimOSError of the destination is an OSError, not the archive's
+        raise
     except _READ_ERRORS as error:
         raise CosimError(f"{path.name}: unreadable archive ({_first_line(error)})") from None
 
 
+#: What writing into a folder raises when the folder's file system, not the archive read, fails.
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
+
+
+def _destination_error(error: OSError, folder: Path) -> CosimOSError:
+    """The failure of the folder extracted into, named as ``$TMPDIR`` when it lies there, not as the archive."""
+    root = Path(tempfile.gettempdir())
+    if Path(folder).resolve().is_relative_to(root.resolve()):
+        return CosimOSError(error.errno, error.strerror, root, "$TMPDIR")
+    return CosimOSError(error.errno, error.strerror, folder, "extracting into")
+
+
 def extract_archive(path: Path, folder: Path, allowance: Optional[int] = None) -> int:
-    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input; its unpacked size."""
+    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input; its unpacked size.
+
+    A member that cannot be written (a full or read-only ``$TMPDIR``) is a
+    :class:`CosimOSError` naming the folder, not the archive.
+    """
     with open_archive(path) as archive, archive_errors(path):
         unpacked = check_archive(archive, path, allowance)
-        archive.extractall(folder)
+        try:
+            archive.extractall(folder)
+        except OSError as error:
+            named = os.fsdecode(error.filename) if error.filename is not None else None
+            if error.errno in _WRITE_ERRNOS or named is not None and Path(named).is_relative_to(folder):
+                raise _destination_error(error, folder) from error
+            raise
     return unpacked
 
 
@@ -414,7 +470,7 @@ def load(path) -> SystemStructure:
         name, components, connections, system_bindings, experiment = read_ssd(ssd)
         for component in components.values():
             if not (folder / component.source).is_file():
-                raise CosimError(f"{path.name}: component '{component.name}' refers to '{component.source}', "
+                raise CosimError(f"{path.name}: component {quoted(component.name)} refers to {quoted(component.source)}, "
                                  "which is not in the archive")
         parameter_sets = {p.stem: p.relative_to(folder).as_posix() for p in sorted(folder.glob("resources/*.ssv"))}
         return SystemStructure(name, folder, components, connections, system_bindings,

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Tuple
 
 import fmu_runtime
+from cosim.scratch import process_folder
 
 __all__ = ["COMPILER", "FLAGS", "SOURCE", "CORE", "NativeBuildError", "native_library", "sources"]
 
@@ -61,7 +62,7 @@ def _compile(files: Tuple[Tuple[str, bytes], ...], libpython: str, minor: int) -
     if compiler is None:
         raise NativeBuildError(f"{SOURCE.name}: building the FMUs' linux64 binary needs a C compiler "
                                f"('{COMPILER}' is not on PATH; on Debian/Ubuntu: apt-get install gcc)")
-    with tempfile.TemporaryDirectory(prefix="cosim_native_") as folder:
+    with tempfile.TemporaryDirectory(prefix="native_", dir=process_folder()) as folder:  # gone after a kill too
         # fixed file names, compiled from inside the folder: no temporary path reaches the output
         for name, data in files:
             Path(folder, name).write_bytes(data)

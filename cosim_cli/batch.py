@@ -83,8 +83,12 @@ def reproduce_command(arguments) -> None:
     else:
         backend = DaskBackend(arguments.scheduler, arguments.jobs, task=run_work, on_lost=lost_work)
     out = Path(arguments.out) if arguments.out is not None else new_folder("reproduce")
+    journal = out / "runs.jsonl"
+    # the journal is removed first: an .ssp given under its name (or the report's) would be lost
+    outputs.check_distinct([("SSP", arguments.ssp)] if arguments.ssp else [],
+                           [("--out", out / name) for name in (outputs.LOCK, journal.name, "REPORT.md",
+                                                                "paper_comparison.json")])
     with outputs.hold(out, "--out"):
-        journal = out / "runs.jsonl"
         journal.unlink(missing_ok=True)  # a record of this run, not a resume point: every item runs again
         campaign = reproduce.reproduce(arguments.ssp, seeds=seeds, progress=not arguments.no_progress,
                                        backend=backend, journal=journal)
@@ -99,6 +103,8 @@ def bench_command(arguments) -> None:
     out = Path(arguments.out) if arguments.out is not None else new_folder("bench")
     outputs.check_folder(out, "--out")
     ssp_path = Path(arguments.ssp) if arguments.ssp else built()[1]
+    outputs.check_distinct([("SSP", ssp_path)], [("--out", out / name) for name in (outputs.LOCK, "bench.json",
+                                                                                     "bench.md")])
     with outputs.hold(out, "--out"):
         bench.run_benchmark(ssp_path, out, repetitions=arguments.repetitions, quick=arguments.quick,
                             campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours)

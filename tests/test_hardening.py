@@ -109,7 +109,7 @@ def test_numbers_that_are_not_finite_or_not_in_range_are_refused_with_the_users_
     (["--params", "nothere"], "cosim: error: tethered_pointing.ssp: no parameter set 'nothere' in the SSP (known: "
                               "fine_pointing, lag_model_table, no_cm_estimation, realistic_misalignment)"),
     (["--params", "fine_pointng"], "no parameter set 'fine_pointng' in the SSP (did you mean 'fine_pointing'?)"),
-    (["--set", "vehicle.mas=5"], "tethered_pointing.ssp: --set: parameter 'vehicle.mas': vehicle has no variable "
+    (["--set", "vehicle.mas=5"], "tethered_pointing.ssp: --set: parameter 'vehicle.mas': 'vehicle' has no variable "
                                  "'mas' (did you mean 'mass'?)"),
     (["--set", "vehicl.mass=5"], "names unknown component 'vehicl' (did you mean 'vehicle'?)"),
     (["--output-variables", "vehicle.atitude"], "output variable 'vehicle.atitude' is not an output of the system "
@@ -640,9 +640,10 @@ def test_validate_checks_up_to_initialization_and_names_what_fails(ssp_path, fmu
         assert cli.main(["validate", str(path)]) == 0
         assert capsys.readouterr().out.startswith(verdict)
     members = _members(ssp_path)
+    noise = b'<ssv:Parameter name="sensor.noise_rms"><ssv:Real value="3.6361026083215197e-06" unit="rad"/>'
+    assert noise in members["resources/no_cm_estimation.ssv"]
     members["resources/no_cm_estimation.ssv"] = members["resources/no_cm_estimation.ssv"].replace(
-        b"</ssv:Parameters>", b'<ssv:Parameter name="sensor.noise_rms"><ssv:Real value="-1"/></ssv:Parameter>'
-                              b"</ssv:Parameters>")
+        noise, b'<ssv:Parameter name="sensor.noise_rms"><ssv:Real value="-1" unit="rad"/>')
     _cli(capsys, ["validate", _write_zip(here / "bad.ssp", members)], "bad.ssp: with parameter set "
          "'no_cm_estimation': sensor: exitInitializationMode failed at t = 0.0 s: noise_rms must be non-negative")
 
