@@ -225,8 +225,10 @@ class OrbitalSubsatellite(PlanarBody):
         tether_angle = math.atan2(attach_y, attach_x)
         line_of_action_angle = tether_angle - attach_angle
         moment_arm = lever * math.cos(line_of_action_angle) + p.attach_arm * math.sin(line_of_action_angle)
+        # the span as the dynamics compute it: math.hypot's last bit changed in CPython 3.10 (issue 21, item 5)
+        stretch = math.sqrt(attach_x * attach_x + attach_y * attach_y) - p.tether_length
         return (tension, tether_torque, gravity_torque, q, reference, q - reference, w - p.reference_rate,
-                tether_angle, line_of_action_angle, moment_arm, math.hypot(attach_x, attach_y) - p.tether_length,
+                tether_angle, line_of_action_angle, moment_arm, stretch,
                 px - reference_x, py)
 
     def jacobi_integral(self):

@@ -22,7 +22,8 @@ ORBIT_OUTPUTS = COMMON_OUTPUTS + ("pitch", "reference_angle", "gravity_gradient_
                                   "moment_arm", "stretch")
 
 # The last of 400 (vehicle) or 300 (orbit) steps of `run` below, outputs then state_vector(), recorded from
-# the models as they were before plant_fmu.planar_body (main at a38e0ac).
+# the models as they were before plant_fmu.planar_body (main at a38e0ac); the orbit's stretch since it is
+# the dynamics' sqrt(x^2 + y^2) - l instead of math.hypot (issue 21, item 5): one ulp of the 2 km span apart.
 RECORDED = {
     ("vehicle", (("disturbance_torque_psd", 1e-6), ("seed", 7)), 0.15): [
         '0x1.dffffffffffc9p+5', '0x1.f96e85db3afbcp-5', '0x1.b9a2456835185p-12', '0x1.2407ce5fd4c02p-2',
@@ -38,7 +39,7 @@ RECORDED = {
         '0x1.2c00000000000p+7', '0x1.d62ccb194975fp-2', '0x1.a909e1aef2c2dp-8', '0x1.a49bde90beebdp-2',
         '0x1.d270f215dbde8p-15', '0x1.1211989000000p-14', '-0x1.3fe77149181dcp-13', '-0x1.26faeac7596dcp-27',
         '0x0.0p+0', '-0x1.b4932bc5c353ap-12', '0x1.d62ccb194975fp-2', '0x0.0p+0', '-0x1.ce1e5a67b0cc5p-19',
-        '-0x1.d62ccbacc6eb5p-2', '0x1.1be53ca16d087p-13', '0x1.0d9c681a30000p-6', '0x1.f4010eb51eeebp+10',
+        '-0x1.d62ccbacc6eb5p-2', '0x1.1be53ca16d087p-13', '0x1.0d9c681a40000p-6', '0x1.f4010eb51eeebp+10',
         '-0x1.3fe77149181dcp-13', '0x1.d62ccb194975fp-2', '-0x1.03574bb765f91p-17', '-0x1.0460c2ed0f81fp-21',
         '0x1.a909e1aef2c2dp-8'],
     ("orbital", (("tether_damping", 5.0), ("attach_arm", 0.05)), 0.15): [
@@ -52,7 +53,7 @@ RECORDED = {
         '0x1.c200000000000p+9', '0x1.054c07ae0f27fp+0', '-0x1.fbb2ead021767p-8', '0x1.a48a4663cc669p-2',
         '0x1.0ff9477e59b50p-15', '0x1.05032dd000000p-13', '-0x1.f11f501bca1e3p-12', '-0x1.a8483f675a176p-23',
         '0x0.0p+0', '0x0.0p+0', '-0x1.0896cc47793aep-5', '-0x1.0d90be104af1cp+0', '0x1.2c57c4d5457c6p-22',
-        '-0x1.054c0afe9fa6cp+0', '0x1.4b1f843cc7444p-14', '0x1.0d9120eb40000p-6', '0x1.f4010fad13b1cp+10',
+        '-0x1.054c0afe9fa6cp+0', '0x1.4b1f843cc7444p-14', '0x1.0d9120eb30000p-6', '0x1.f4010fad13b1cp+10',
         '-0x1.f11f501bca1e3p-12', '-0x1.0896cc47793aep-5', '-0x1.33794b1b4e258p-19', '0x1.dc6d2ff2bc6fbp-20',
         '-0x1.2430090acf28bp-7'],
 }

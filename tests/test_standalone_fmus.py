@@ -209,10 +209,7 @@ EVERY_OUTPUT = """
 """ % (IDENTIFIERS,)
 
 #: (CPython minor, run, column) that differ from the other CPythons for a reason outside controller_fmu, and why
-KNOWN_DIFFERENCES = {
-    (9, "kite_orbit.ssp", "vehicle.stretch"):
-        "plant_fmu/orbital.py takes math.hypot, whose algorithm changed in CPython 3.10 (issue 21, item 5)",
-}
+KNOWN_DIFFERENCES = {}  # (minor, run, column) -> why it differs; none since the orbit's stretch left math.hypot
 
 
 @pytest.mark.slow
