@@ -3,6 +3,10 @@
 * the modelDescription comes from each slave's declared ``VARIABLES``;
 * the Python code ships as one private package per FMU;
 * the linux64 binary is the project's own native layer (no pythonfmu binary);
+* each FMU is built twice from the same classes and Python code: as FMI 2.0
+  into ``fmus/`` and as FMI 3.0 into ``fmus3/`` (the same file names, so each
+  is ``<modelIdentifier>.fmu`` as both standards name an FMU, and a system file
+  names its components the same way in either folder);
 * the GUID is a UUID derived from the archive's other contents
   (:mod:`cosim.content_guid`), and every zip entry has a fixed timestamp and
   mode, so the same sources give the same bytes.
@@ -26,11 +30,12 @@ from cosim.content_guid import GUID_MEMBER, TOOL, digest_guid
 from fmu_runtime.model_slave import ModelSlave
 
 from .model_description import model_description
+from .model_description3 import model_description3
 from .native import native_library
 from .private_package import package_members
 
-__all__ = ["FMU_SOURCES", "FmuSource", "SSP_DIR", "STAMP", "build_all", "build_fmu", "build_ssp", "cache_key",
-           "default_output", "is_current", "kite_ssp_path", "slave_class", "write_zip"]
+__all__ = ["FMI3_FOLDER", "FMU_SOURCES", "FmuSource", "SSP_DIR", "STAMP", "build_all", "build_fmu", "build_ssp",
+           "cache_key", "default_output", "fmi3_twin", "is_current", "kite_ssp_path", "slave_class", "write_zip"]
 
 _HERE = Path(__file__).resolve().parent
 #: The source checkout this package runs from (an editable install), or None for an installed wheel.
@@ -76,12 +81,19 @@ def slave_class(source: FmuSource):
     return classes[0]
 
 
-def _payload(source: FmuSource, identifier: str) -> dict:
+#: the folder beside ``fmus/`` that holds the FMI 3.0 FMUs
+FMI3_FOLDER = "fmus3"
+#: the binaries' folder of each FMI version's platform tuple
+_PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+_MODEL_DESCRIPTION = {2: model_description, 3: model_description3}
+
+
+def _payload(source: FmuSource, identifier: str, fmi_version: int = 2) -> dict:
     """Every archive member except modelDescription.xml and the GUID, by archive name."""
     files = package_members(identifier, source.script, source.model_package)
     # the FMUs need nothing beyond the standard library in the host's Python (pythonfmu deploy reads this)
     files["resources/requirements.txt"] = b"# run-time requirements: the Python standard library only\n"
-    files[f"binaries/linux64/{identifier}.so"] = native_library()
+    files[f"binaries/{_PLATFORM[fmi_version]}/{identifier}.so"] = native_library(fmi_version)
     readme = Path(importlib.import_module(source.model_package).__file__).with_name("README.md")
     if readme.exists():
         files["documentation/README.md"] = readme.read_bytes()
@@ -104,12 +116,17 @@ def write_zip(path: Path, files: dict) -> None:
     temporary.replace(path)
 
 
-def build_fmu(source: FmuSource, destination: Path) -> Path:
-    """Build one FMU into ``destination`` and return its path."""
+def build_fmu(source: FmuSource, destination: Path, fmi_version: int = 2) -> Path:
+    """Build one FMU of FMI ``fmi_version`` (2 or 3) into ``destination`` and return its path.
+
+    Its GUID (FMI 3.0: its instantiationToken) is the content GUID of the
+    archive, with the modelDescription's GUID or token empty.
+    """
     cls = slave_class(source)
-    files = _payload(source, cls.__name__)
-    guid = digest_guid(files, model_description(cls, "", GENERATION_TOOL))
-    files["modelDescription.xml"] = model_description(cls, guid, GENERATION_TOOL)
+    files = _payload(source, cls.__name__, fmi_version)
+    describe = _MODEL_DESCRIPTION[fmi_version]
+    guid = digest_guid(files, describe(cls, "", GENERATION_TOOL))
+    files["modelDescription.xml"] = describe(cls, guid, GENERATION_TOOL)
     files[GUID_MEMBER] = guid.encode("ascii") + b"\n"
     path = Path(destination) / f"{cls.__name__}.fmu"
     write_zip(path, files)
@@ -174,8 +191,13 @@ def default_output() -> Path:
     return cache / "tethered-pointing" / cache_key()
 
 
+def fmi3_twin(fmu_path: Path) -> Path:
+    """The FMI 3.0 FMU that :func:`build_all` builds beside the FMI 2.0 FMU ``fmu_path``."""
+    return Path(fmu_path).parent.parent / FMI3_FOLDER / Path(fmu_path).name
+
+
 #: Written last into ``out/fmus`` by :func:`build_all`: the sources' :func:`cache_key`, and the FMUs, the
-#: laboratory's .ssp and the KITE .ssp it wrote, in that order, with their SHA-256.
+#: FMI 3.0 FMUs, the laboratory's .ssp and the KITE .ssp it wrote, in that order, with their SHA-256.
 STAMP = ".cosim-build.json"
 
 
@@ -197,7 +219,7 @@ def _current_build(out: Path) -> Optional[Tuple[list, Path]]:
             return None
     except (OSError, ValueError, TypeError, KeyError):
         return None
-    return [out / name for name in names[:-2]], out / names[-2]
+    return [out / name for name in names[:-2] if name.startswith("fmus/")], out / names[-2]
 
 
 def is_current(out: Optional[Path] = None) -> bool:
@@ -211,9 +233,11 @@ def is_current(out: Optional[Path] = None) -> bool:
 
 
 def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], None]] = None) -> Tuple[list, Path]:
-    """Build the FMUs into ``out/fmus``, the laboratory's SSP and the KITE system's into ``out/ssp``.
+    """Build the FMUs into ``out/fmus``, their FMI 3.0 twins into ``out/fmus3``, the laboratory's SSP and the
+    KITE system's into ``out/ssp``.
 
-    Returns (fmu paths, the laboratory's ssp path); :func:`kite_ssp_path` gives the other.
+    Returns (FMI 2.0 fmu paths, the laboratory's ssp path); :func:`kite_ssp_path` and :func:`fmi3_twin`
+    give the others.
 
     Without ``out``: :func:`default_output`. A build that :func:`is_current`
     is returned as it is (the same sources give the same bytes); otherwise
@@ -229,10 +253,11 @@ def build_all(out: Optional[Path] = None, announce: Optional[Callable[[str], Non
                  f"({'their sources changed since the last build' if stamp_path.exists() else 'no build yet'})")
     stamp_path.unlink(missing_ok=True)  # a build killed midway is never taken for current
     fmus = [build_fmu(source, out / "fmus") for source in FMU_SOURCES]
+    fmus3 = [build_fmu(source, out / FMI3_FOLDER, 3) for source in FMU_SOURCES]
     # the two systems share the StepperTable, Autocollimator and PointingController files
     kite = build_ssp(fmus, SSP_DIR / KITE_FOLDER, kite_ssp_path(out / "ssp" / SSP_NAME))
     ssp = build_ssp(fmus, SSP_DIR, out / "ssp" / SSP_NAME)
-    stamp = {"key": cache_key(), "files": _digests(out, fmus + [ssp, kite])}
+    stamp = {"key": cache_key(), "files": _digests(out, fmus + fmus3 + [ssp, kite])}
     written = stamp_path.with_name(f"{STAMP}.{os.getpid()}.tmp")
     written.write_text(json.dumps(stamp, indent=1), encoding="utf-8")
     written.replace(stamp_path)

@@ -1,8 +1,9 @@
 """The FMUs' native layer (``fmu_runtime/*.c``), compiled reproducibly at build time.
 
-The library is compiled rather than committed: its FMI 2.0 front end
-(``fmi2_python.c``) and the shared core (``python_loader.c``, ``slave_bridge.c``
-and their headers), built with fixed flags in a folder of fixed name, so the
+The library is compiled rather than committed: one of its front ends, FMI 2.0
+(``fmi2_python.c``) or FMI 3.0 (``fmi3_python.c``, with the standard's three
+headers), and the shared core (``python_loader.c``, ``slave_bridge.c`` and
+their headers), built with fixed flags in a folder of fixed name, so the
 same sources, compiler and interpreter give the same bytes (the linker's build
 id is a hash of the content).  It uses
 only Python's stable ABI and links no libpython, so one build runs under any
@@ -23,10 +24,15 @@ from typing import Tuple
 
 import fmu_runtime
 
-__all__ = ["COMPILER", "FLAGS", "SOURCE", "CORE", "NativeBuildError", "native_library", "sources"]
+__all__ = ["COMPILER", "FLAGS", "SOURCE", "SOURCE3", "FMI3_HEADERS", "CORE", "NativeBuildError", "native_library",
+           "sources"]
 
-#: the FMI 2.0 front end, which names the library
+#: the FMI 2.0 front end
 SOURCE = Path(fmu_runtime.__file__).with_name("fmi2_python.c")
+#: the FMI 3.0 front end and the FMI 3.0 standard's headers it compiles against (from fmi-standard, BSD-2-Clause)
+SOURCE3 = SOURCE.with_name("fmi3_python.c")
+FMI3_HEADERS = tuple(SOURCE.with_name(name) for name in ("fmi3Functions.h", "fmi3FunctionTypes.h",
+                                                         "fmi3PlatformTypes.h"))
 #: the core every front end shares: the Python loader and the bridge to the slave, with their headers
 CORE = tuple(SOURCE.with_name(name) for name in ("python_loader.c", "slave_bridge.c", "python_abi.h",
                                                  "slave_bridge.h"))
@@ -50,16 +56,18 @@ def build_libpython() -> str:
     return ""
 
 
-def sources() -> Tuple[Tuple[str, bytes], ...]:
-    """Every file of the native layer, (name, bytes), the front end first."""
-    return tuple((path.name, path.read_bytes()) for path in (SOURCE, *CORE))
+def sources(fmi_version: int = 2) -> Tuple[Tuple[str, bytes], ...]:
+    """Every file of the native layer of FMI ``fmi_version`` (2 or 3), (name, bytes), the front end first."""
+    parts = (SOURCE, *CORE) if fmi_version == 2 else (SOURCE3, *FMI3_HEADERS, *CORE)
+    return tuple((path.name, path.read_bytes()) for path in parts)
 
 
 @functools.lru_cache(maxsize=None)
 def _compile(files: Tuple[Tuple[str, bytes], ...], libpython: str, minor: int) -> bytes:
     compiler = shutil.which(COMPILER)
     if compiler is None:
-        raise NativeBuildError(f"{SOURCE.name}: building the FMUs' linux64 binary needs a C compiler "
+        platform = "linux64" if files[0][0].startswith("fmi2") else "x86_64-linux"  # the folder it ships in
+        raise NativeBuildError(f"{files[0][0]}: building the FMUs' {platform} binary needs a C compiler "
                                f"('{COMPILER}' is not on PATH; on Debian/Ubuntu: apt-get install gcc)")
     with tempfile.TemporaryDirectory(prefix="cosim_native_") as folder:
         # fixed file names, compiled from inside the folder: no temporary path reaches the output
@@ -67,14 +75,15 @@ def _compile(files: Tuple[Tuple[str, bytes], ...], libpython: str, minor: int) -
             Path(folder, name).write_bytes(data)
         defines = [f'-DBUILD_LIBPYTHON="{libpython}"', f"-DBUILD_PYTHON_MINOR={minor}"]
         units = [name for name, _ in files if name.endswith(".c")]
-        command = [compiler, *FLAGS, *defines, *units, "-o", "fmi2_python.so", *LIBRARIES]
+        library = Path(files[0][0]).with_suffix(".so").name
+        command = [compiler, *FLAGS, *defines, *units, "-o", library, *LIBRARIES]
         completed = subprocess.run(command, cwd=folder, capture_output=True, text=True)
         if completed.returncode != 0:
             message = (completed.stderr.strip().splitlines() or ["no message"])[0]
-            raise NativeBuildError(f"{SOURCE.name}: {COMPILER} failed ({message})")
-        return Path(folder, "fmi2_python.so").read_bytes()
+            raise NativeBuildError(f"{files[0][0]}: {COMPILER} failed ({message})")
+        return Path(folder, library).read_bytes()
 
 
-def native_library() -> bytes:
-    """The compiled linux64 native layer (compiled once per process)."""
-    return _compile(sources(), build_libpython(), sys.version_info.minor)
+def native_library(fmi_version: int = 2) -> bytes:
+    """The compiled native layer of FMI ``fmi_version`` (2 or 3), for Linux on x86-64 (compiled once per process)."""
+    return _compile(sources(fmi_version), build_libpython(), sys.version_info.minor)

@@ -152,12 +152,6 @@ static Instance *entered(fmi2Component c, const char *function, unsigned allowed
     if (instance == NULL) \
         return fmi2Error
 
-/* two times equal to the round-off of a host's clock: 1e-9 relative to the larger of 1 s, |a| and `scale` */
-static int same_time(double a, double b, double scale)
-{
-    return fabs(a - b) <= 1e-9 * fmax(1.0, fmax(fabs(a), scale));
-}
-
 /* the mode after a call that leads from the current mode to `to`, or to FAILED if it failed */
 static fmi2Status moved(Instance *instance, Status status, int to)
 {
@@ -340,62 +334,21 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
 
 /* --- variables ---------------------------------------------------------------------------------- */
 
-/* 1 if the variable vr may be read as `kind`, else logs why and returns 0 */
-static int may_get(Instance *instance, fmi2ValueReference vr, int kind, const char *function)
-{
-    const Bridge *bridge = &instance->bridge;
-    if (vr >= bridge->count)
-        return REFUSE(instance, "%s: value reference %u is not a variable of this FMU", function, vr), 0;
-    const Variable *variable = &bridge->variables[vr];
-    if (variable->kind != kind)
-        return REFUSE(instance, "%s: %s (value reference %u) is %s, not %s", function, variable->text, vr,
-                      KIND_NAMES[variable->kind], KIND_NAMES[kind]), 0;
-    return 1;
-}
-
-/* 1 if the variable vr of `kind` may be set now, else logs why and returns 0 */
-static int may_set(Instance *instance, fmi2ValueReference vr, int kind, const char *function)
-{
-    if (!may_get(instance, vr, kind, function))
-        return 0;
-    const Variable *variable = &instance->bridge.variables[vr];
-    int mode = instance->mode;
-    if (variable->causality == INPUT)
-        return 1;
-    if (variable->causality == PARAMETER && variable->variability != CONSTANT) {
-        if (mode == INSTANTIATED || mode == INITIALIZATION || variable->variability == TUNABLE)
-            return 1;
-        return REFUSE(instance, "%s: %s is a fixed parameter and cannot change after initialization", function,
-                      variable->text), 0;
-    }
-    return REFUSE(instance, "%s: %s is %s; only inputs and parameters can be set", function, variable->text,
-                  variable->causality == PARAMETER ? "a constant" : CAUSALITY_NAMES[variable->causality]), 0;
-}
-
 static fmi2Status set_values(Instance *instance, const fmi2ValueReference vr[], size_t n, const void *values,
                              int kind, const char *function)
 {
-    if (n > 0 && (vr == NULL || values == NULL))
-        return REFUSE(instance, "%s: the value references or values are NULL", function);
-    /* every value is checked before any is set: a refused call changes nothing */
-    for (size_t i = 0; i < n; ++i) {
-        if (!may_set(instance, vr[i], kind, function))
-            return fmi2Error;
-        if (kind == REAL && !isfinite(((const fmi2Real *)values)[i]))
-            return REFUSE(instance, "%s: %s = %g is not a finite number", function,
-                          instance->bridge.variables[vr[i]].text, ((const fmi2Real *)values)[i]);
-    }
+    /* fixed parameters may change until initialization ends */
+    int fixed_open = instance->mode == INSTANTIATED || instance->mode == INITIALIZATION;
+    if (bridge_check_set(&instance->bridge, function, vr, n, values, kind, KIND_NAMES, fixed_open) != STATUS_OK)
+        return fmi2Error;
     return (fmi2Status)bridge_set(&instance->bridge, function, vr, n, values, kind);
 }
 
 static fmi2Status get_values(Instance *instance, const fmi2ValueReference vr[], size_t n, void *values, int kind,
                              const char *function)
 {
-    if (n > 0 && (vr == NULL || values == NULL))
-        return REFUSE(instance, "%s: the value references or values are NULL", function);
-    for (size_t i = 0; i < n; ++i)
-        if (!may_get(instance, vr[i], kind, function))
-            return fmi2Error;
+    if (bridge_check_get(&instance->bridge, function, vr, n, values, kind, KIND_NAMES) != STATUS_OK)
+        return fmi2Error;
     return (fmi2Status)bridge_get(&instance->bridge, function, vr, n, values, kind, instance->mode == INITIALIZATION);
 }
 
@@ -460,7 +413,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
     if (!(communicationStepSize > 0.0 && isfinite(communicationStepSize)))
         return REFUSE(instance, "fmi2DoStep: the step size %g is not positive and finite", communicationStepSize);
     /* the communication point must be where the last step ended (to round-off of the host's clock) */
-    if (!same_time(instance->time, currentCommunicationPoint, communicationStepSize))
+    if (!bridge_same_time(instance->time, currentCommunicationPoint, communicationStepSize))
         return REFUSE(instance, "fmi2DoStep: the communication point %.17g s is not the instance's time %.17g s",
                       currentCommunicationPoint, instance->time);
     fmi2Status status = moved(instance, bridge_do_step(&instance->bridge, "fmi2DoStep", currentCommunicationPoint,
@@ -589,11 +542,7 @@ EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
     return fmi2OK;
 }
 
-/* serialized form: "FMUSTAT2" magic (8 bytes), the mode (int32) and the length of the slave's bytes
- * (uint32), the time (double), all in the host's byte order, then the slave's own bytes (its
- * state_to_bytes, which names the FMU it belongs to): the length tells a truncated state */
-#define SERIAL_MAGIC "FMUSTAT2"
-#define SERIAL_HEADER (8 + 4 + 4 + 8)
+/* serialized form: the bridge's (slave_bridge.h), with this front end's mode */
 
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
@@ -601,11 +550,7 @@ EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state
     State *saved = checked_state(instance, state, "fmi2SerializedFMUstateSize");
     if (saved == NULL || size == NULL)
         return saved ? REFUSE(instance, "fmi2SerializedFMUstateSize: the size pointer is NULL") : fmi2Error;
-    size_t length = 0;
-    Status status = bridge_state_size(&instance->bridge, "fmi2SerializedFMUstateSize", &saved->slave, &length);
-    if (status < STATUS_ERROR)
-        *size = SERIAL_HEADER + length;
-    return (fmi2Status)status;
+    return (fmi2Status)bridge_serialized_size(&instance->bridge, "fmi2SerializedFMUstateSize", &saved->slave, size);
 }
 
 EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
@@ -614,23 +559,8 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi
     State *saved = checked_state(instance, state, "fmi2SerializeFMUstate");
     if (saved == NULL || serializedState == NULL)
         return saved ? REFUSE(instance, "fmi2SerializeFMUstate: the buffer is NULL") : fmi2Error;
-    size_t length = 0;
-    Status status = bridge_state_size(&instance->bridge, "fmi2SerializeFMUstate", &saved->slave, &length);
-    if (status >= STATUS_ERROR)
-        return (fmi2Status)status;
-    if (size != SERIAL_HEADER + length)
-        return REFUSE(instance, "fmi2SerializeFMUstate: the buffer holds %zu bytes, the state needs %zu", size,
-                      SERIAL_HEADER + length);
-    if (length > UINT32_MAX)
-        return REFUSE(instance, "fmi2SerializeFMUstate: the state's %zu bytes do not fit its header", length);
-    int32_t mode = saved->mode;
-    uint32_t slave_length = (uint32_t)length;
-    memcpy(serializedState, SERIAL_MAGIC, 8);
-    memcpy(serializedState + 8, &mode, sizeof mode);
-    memcpy(serializedState + 12, &slave_length, sizeof slave_length);
-    memcpy(serializedState + 16, &saved->time, sizeof saved->time);
-    return (fmi2Status)bridge_state_write(&instance->bridge, "fmi2SerializeFMUstate", &saved->slave,
-                                          serializedState + SERIAL_HEADER, length);
+    return (fmi2Status)bridge_serialize(&instance->bridge, "fmi2SerializeFMUstate", &saved->slave, saved->mode,
+                                        saved->time, serializedState, size);
 }
 
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
@@ -639,34 +569,13 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serial
     ENTER(fmi2DeSerializeFMUstate);
     if (serializedState == NULL || state == NULL)
         return REFUSE(instance, "fmi2DeSerializeFMUstate: the bytes or the state pointer are NULL");
-    if (size < 8 || memcmp(serializedState, SERIAL_MAGIC, 8) != 0)
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized state of this FMU", size);
-    if (size < SERIAL_HEADER)
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: the state is truncated: %zu bytes, shorter than its header",
-                      size);
-    int32_t mode;
-    uint32_t length;
-    double time;
-    memcpy(&mode, serializedState + 8, sizeof mode);
-    memcpy(&length, serializedState + 12, sizeof length);
-    memcpy(&time, serializedState + 16, sizeof time);
-    if (size < SERIAL_HEADER + (size_t)length)
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: the state is truncated: %zu of %zu bytes", size,
-                      SERIAL_HEADER + (size_t)length);
-    if (size > SERIAL_HEADER + (size_t)length || mode < INSTANTIATED || mode > TERMINATED || !isfinite(time))
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized state of this FMU", size);
     SlaveState slave = {NULL, NULL};
-    int has_time = 0;
-    double model_time = NAN;
-    Status status = bridge_state_read(&instance->bridge, "fmi2DeSerializeFMUstate", serializedState + SERIAL_HEADER,
-                                      size - SERIAL_HEADER, &slave, &has_time, &model_time);
+    int mode = INSTANTIATED;
+    double time = 0.0;
+    Status status = bridge_deserialize(&instance->bridge, "fmi2DeSerializeFMUstate", serializedState, size,
+                                       TERMINATED, &slave, &mode, &time);
     if (status >= STATUS_ERROR)
         return (fmi2Status)status;
-    if (has_time && !same_time(model_time, time, 0.0)) {
-        bridge_free_state(&slave);
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: the state's time %.17g s is not its model's time %.17g s",
-                      time, model_time);
-    }
     State *restored = calloc(1, sizeof *restored);
     if (restored == NULL) {
         bridge_free_state(&slave);

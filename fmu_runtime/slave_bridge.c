@@ -17,6 +17,7 @@
  *  - No callback from Python into this library, so unloading it (dlclose) is safe at any time.
  */
 #define _GNU_SOURCE
+#include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -611,4 +612,138 @@ Status bridge_state_read(Bridge *bridge, const char *function, const char *bytes
     }
     py.PyGILState_Release(gil);
     return status;
+}
+
+/* --- the checks every front end shares ---------------------------------------------------------- */
+
+int bridge_same_time(double a, double b, double scale)
+{
+    return fabs(a - b) <= 1e-9 * fmax(1.0, fmax(fabs(a), scale));
+}
+
+/* 1 if the variable vr may be read as `kind`, else logs why and returns 0 */
+static int may_get(const Bridge *bridge, unsigned vr, int kind, const char *function, const char *const type_names[])
+{
+    if (vr >= bridge->count)
+        return bridge_refuse(bridge, "%s: value reference %u is not a variable of this FMU", function, vr), 0;
+    const Variable *variable = &bridge->variables[vr];
+    if (variable->kind != kind)
+        return bridge_refuse(bridge, "%s: %s (value reference %u) is %s, not %s", function, variable->text, vr,
+                             type_names[variable->kind], type_names[kind]), 0;
+    return 1;
+}
+
+/* 1 if the variable vr of `kind` may be set now, else logs why and returns 0 */
+static int may_set(const Bridge *bridge, unsigned vr, int kind, const char *function, const char *const type_names[],
+                   int fixed_open)
+{
+    if (!may_get(bridge, vr, kind, function, type_names))
+        return 0;
+    const Variable *variable = &bridge->variables[vr];
+    if (variable->causality == INPUT)
+        return 1;
+    if (variable->causality == PARAMETER && variable->variability != CONSTANT) {
+        if (fixed_open || variable->variability == TUNABLE)
+            return 1;
+        return bridge_refuse(bridge, "%s: %s is a fixed parameter and cannot change after initialization", function,
+                             variable->text), 0;
+    }
+    return bridge_refuse(bridge, "%s: %s is %s; only inputs and parameters can be set", function, variable->text,
+                         variable->causality == PARAMETER ? "a constant" : CAUSALITY_NAMES[variable->causality]), 0;
+}
+
+Status bridge_check_get(const Bridge *bridge, const char *function, const unsigned vr[], size_t n,
+                        const void *values, int kind, const char *const type_names[])
+{
+    if (n > 0 && (vr == NULL || values == NULL))
+        return bridge_refuse(bridge, "%s: the value references or values are NULL", function);
+    for (size_t i = 0; i < n; ++i)
+        if (!may_get(bridge, vr[i], kind, function, type_names))
+            return STATUS_ERROR;
+    return STATUS_OK;
+}
+
+Status bridge_check_set(const Bridge *bridge, const char *function, const unsigned vr[], size_t n,
+                        const void *values, int kind, const char *const type_names[], int fixed_open)
+{
+    if (n > 0 && (vr == NULL || values == NULL))
+        return bridge_refuse(bridge, "%s: the value references or values are NULL", function);
+    for (size_t i = 0; i < n; ++i) {
+        if (!may_set(bridge, vr[i], kind, function, type_names, fixed_open))
+            return STATUS_ERROR;
+        if (kind == REAL && !isfinite(((const double *)values)[i]))
+            return bridge_refuse(bridge, "%s: %s = %g is not a finite number", function,
+                                 bridge->variables[vr[i]].text, ((const double *)values)[i]);
+    }
+    return STATUS_OK;
+}
+
+#define SERIAL_MAGIC "FMUSTAT2"
+#define SERIAL_HEADER (8 + 4 + 4 + 8)
+
+Status bridge_serialized_size(Bridge *bridge, const char *function, SlaveState *state, size_t *size)
+{
+    size_t length = 0;
+    Status status = bridge_state_size(bridge, function, state, &length);
+    if (status < STATUS_ERROR)
+        *size = SERIAL_HEADER + length;
+    return status;
+}
+
+Status bridge_serialize(Bridge *bridge, const char *function, SlaveState *state, int mode, double time, char *buffer,
+                        size_t size)
+{
+    size_t length = 0;
+    Status status = bridge_state_size(bridge, function, state, &length);
+    if (status >= STATUS_ERROR)
+        return status;
+    if (size != SERIAL_HEADER + length)
+        return bridge_refuse(bridge, "%s: the buffer holds %zu bytes, the state needs %zu", function, size,
+                             SERIAL_HEADER + length);
+    if (length > UINT32_MAX)
+        return bridge_refuse(bridge, "%s: the state's %zu bytes do not fit its header", function, length);
+    int32_t mode_field = mode;
+    uint32_t slave_length = (uint32_t)length;
+    memcpy(buffer, SERIAL_MAGIC, 8);
+    memcpy(buffer + 8, &mode_field, sizeof mode_field);
+    memcpy(buffer + 12, &slave_length, sizeof slave_length);
+    memcpy(buffer + 16, &time, sizeof time);
+    return bridge_state_write(bridge, function, state, buffer + SERIAL_HEADER, length);
+}
+
+Status bridge_deserialize(Bridge *bridge, const char *function, const char *bytes, size_t size, int last_mode,
+                          SlaveState *state, int *mode, double *time)
+{
+    if (size < 8 || memcmp(bytes, SERIAL_MAGIC, 8) != 0)
+        return bridge_refuse(bridge, "%s: the %zu bytes are not a serialized state of this FMU", function, size);
+    if (size < SERIAL_HEADER)
+        return bridge_refuse(bridge, "%s: the state is truncated: %zu bytes, shorter than its header", function,
+                             size);
+    int32_t mode_field;
+    uint32_t length;
+    double header_time;
+    memcpy(&mode_field, bytes + 8, sizeof mode_field);
+    memcpy(&length, bytes + 12, sizeof length);
+    memcpy(&header_time, bytes + 16, sizeof header_time);
+    if (size < SERIAL_HEADER + (size_t)length)
+        return bridge_refuse(bridge, "%s: the state is truncated: %zu of %zu bytes", function, size,
+                             SERIAL_HEADER + (size_t)length);
+    if (size > SERIAL_HEADER + (size_t)length || mode_field < 0 || mode_field > last_mode || !isfinite(header_time))
+        return bridge_refuse(bridge, "%s: the %zu bytes are not a serialized state of this FMU", function, size);
+    SlaveState slave = {NULL, NULL};
+    int has_time = 0;
+    double model_time = NAN;
+    Status status = bridge_state_read(bridge, function, bytes + SERIAL_HEADER, size - SERIAL_HEADER, &slave,
+                                      &has_time, &model_time);
+    if (status >= STATUS_ERROR)
+        return status;
+    if (has_time && !bridge_same_time(model_time, header_time, 0.0)) {
+        bridge_free_state(&slave);
+        return bridge_refuse(bridge, "%s: the state's time %.17g s is not its model's time %.17g s", function,
+                             header_time, model_time);
+    }
+    *state = slave;
+    *mode = mode_field;
+    *time = header_time;
+    return STATUS_OK;
 }

@@ -1,11 +1,14 @@
 /*
  * The bridge from an FMI front end to the Python slave (fmu_runtime/model_slave.py's protocol):
- * the calls into the slave, the mapping of its exceptions to statuses and messages, and its log.
+ * the calls into the slave, the mapping of its exceptions to statuses and messages, and its log;
+ * and what every front end checks the same way: the value references, types, causalities and
+ * values of a get or set, the communication point, and the serialized form of a state.
  *
  * It knows no FMI version: statuses, value types and the host's logger are its own (the FMI 2.0
- * front end, fmi2_python.c, converts), and it keeps no state machine; the front end checks every
- * call against its state table and its arguments before it reaches the bridge.  Every function
- * takes and releases the GIL itself.
+ * and 3.0 front ends, fmi2_python.c and fmi3_python.c, convert), and it keeps no state machine;
+ * the front end checks every call against its state table, and its arguments through the
+ * bridge_check_* functions, before it calls the slave.  Every function takes and releases the
+ * GIL itself.
  */
 #ifndef FMU_SLAVE_BRIDGE_H
 #define FMU_SLAVE_BRIDGE_H
@@ -94,5 +97,33 @@ Status bridge_state_write(Bridge *bridge, const char *function, SlaveState *stat
  * holds (the slave's state_time, if it has one; none before initialization) */
 Status bridge_state_read(Bridge *bridge, const char *function, const char *bytes, size_t size, SlaveState *state,
                          int *has_time, double *time);
+
+
+/* --- the checks every front end shares ---------------------------------------------------------- */
+
+/* two times equal to the round-off of a host's clock: 1e-9 relative to the larger of 1 s, |a| and `scale` */
+int bridge_same_time(double a, double b, double scale);
+
+/* STATUS_OK if the n value references may be read as `kind` (type_names: the front end's names of
+ * the kinds, e.g. "Real" or "Float64"), else logs why and returns STATUS_ERROR */
+Status bridge_check_get(const Bridge *bridge, const char *function, const unsigned vr[], size_t n,
+                        const void *values, int kind, const char *const type_names[]);
+/* the same for a set of `values`, which must be finite Reals; fixed_open: fixed parameters may still
+ * change (before initialization ends).  Every value is checked before any is set: a refused call
+ * changes nothing */
+Status bridge_check_set(const Bridge *bridge, const char *function, const unsigned vr[], size_t n,
+                        const void *values, int kind, const char *const type_names[], int fixed_open);
+
+/* The serialized form of a state: "FMUSTAT2" magic (8 bytes), the front end's mode (int32) and the
+ * length of the slave's bytes (uint32), the time (double), all in the host's byte order, then the
+ * slave's own bytes (its state_to_bytes, which names the FMU it belongs to): the length tells a
+ * truncated state. */
+Status bridge_serialized_size(Bridge *bridge, const char *function, SlaveState *state, size_t *size);
+Status bridge_serialize(Bridge *bridge, const char *function, SlaveState *state, int mode, double time, char *buffer,
+                        size_t size);
+/* a state from serialized bytes, refused when they are not one, are truncated, carry a mode outside
+ * 0..last_mode or a time that is not the time its model holds */
+Status bridge_deserialize(Bridge *bridge, const char *function, const char *bytes, size_t size, int last_mode,
+                          SlaveState *state, int *mode, double *time);
 
 #endif
