@@ -114,7 +114,6 @@ static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", 
 #define MASK_fmi2GetStringStatus ANY_MODE
 
 #define INSTANCE_MAGIC 0x464d5532u /* "FMU2" */
-#define STATE_MAGIC 0x53544154u    /* "STAT" */
 
 typedef struct {
     unsigned magic;
@@ -123,13 +122,6 @@ typedef struct {
     int mode;
     double time;
 } Instance;
-
-typedef struct {
-    unsigned magic;
-    int mode;
-    double time;
-    SlaveState slave;
-} State;
 
 #define REFUSE(instance, ...) ((fmi2Status)bridge_refuse(&(instance)->bridge, __VA_ARGS__))
 
@@ -472,119 +464,43 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
     return UNSUPPORTED(fmi2GetRealOutputDerivatives);
 }
 
-/* --- FMU state ---------------------------------------------------------------------------------- */
-
-static State *checked_state(Instance *instance, fmi2FMUstate state, const char *function)
-{
-    State *checked_one = state;
-    if (checked_one == NULL || checked_one->magic != STATE_MAGIC) {
-        REFUSE(instance, "%s: the FMU state is not one this FMU made", function);
-        return NULL;
-    }
-    return checked_one;
-}
+/* --- FMU state: the bridge's (slave_bridge.h), with this front end's mode and time ------------- */
 
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     ENTER(fmi2GetFMUstate);
-    if (state == NULL)
-        return REFUSE(instance, "fmi2GetFMUstate: the state pointer is NULL");
-    State *saved = *state;
-    if (saved != NULL && saved->magic != STATE_MAGIC)
-        return REFUSE(instance, "fmi2GetFMUstate: the state to overwrite is not one this FMU made");
-    SlaveState fresh = {NULL, NULL};
-    Status status = bridge_get_state(&instance->bridge, "fmi2GetFMUstate", &fresh);
-    if (status >= STATUS_ERROR)
-        return (fmi2Status)status;
-    if (saved == NULL) {
-        saved = calloc(1, sizeof *saved);
-        if (saved == NULL) {
-            bridge_free_state(&fresh);
-            return REFUSE(instance, "fmi2GetFMUstate: out of memory");
-        }
-    } else {
-        bridge_free_state(&saved->slave); /* overwrite the state the host passed in */
-    }
-    saved->magic = STATE_MAGIC;
-    saved->mode = instance->mode;
-    saved->time = instance->time;
-    saved->slave = fresh;
-    *state = saved;
-    return fmi2OK;
+    return (fmi2Status)bridge_save_state(&instance->bridge, "fmi2GetFMUstate", state, instance->mode, instance->time);
 }
 
 EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     ENTER(fmi2SetFMUstate);
-    State *saved = checked_state(instance, state, "fmi2SetFMUstate");
-    if (saved == NULL)
-        return fmi2Error;
-    Status status = bridge_set_state(&instance->bridge, "fmi2SetFMUstate", &saved->slave);
-    if (status < STATUS_ERROR) { /* the slave checks the state completely before it changes anything */
-        instance->mode = saved->mode;
-        instance->time = saved->time;
-    }
-    return (fmi2Status)status;
+    return (fmi2Status)bridge_restore_state(&instance->bridge, "fmi2SetFMUstate", state, &instance->mode,
+                                            &instance->time);
 }
 
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     ENTER(fmi2FreeFMUstate);
-    if (state == NULL || *state == NULL)
-        return fmi2OK;
-    State *saved = checked_state(instance, *state, "fmi2FreeFMUstate");
-    if (saved == NULL)
-        return fmi2Error;
-    bridge_free_state(&saved->slave);
-    saved->magic = 0;
-    free(saved);
-    *state = NULL;
-    return fmi2OK;
+    return (fmi2Status)bridge_release_state(&instance->bridge, "fmi2FreeFMUstate", state);
 }
-
-/* serialized form: the bridge's (slave_bridge.h), with this front end's mode */
 
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     ENTER(fmi2SerializedFMUstateSize);
-    State *saved = checked_state(instance, state, "fmi2SerializedFMUstateSize");
-    if (saved == NULL || size == NULL)
-        return saved ? REFUSE(instance, "fmi2SerializedFMUstateSize: the size pointer is NULL") : fmi2Error;
-    return (fmi2Status)bridge_serialized_size(&instance->bridge, "fmi2SerializedFMUstateSize", &saved->slave, size);
+    return (fmi2Status)bridge_serialized_size(&instance->bridge, "fmi2SerializedFMUstateSize", state, size);
 }
 
 EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
 {
     ENTER(fmi2SerializeFMUstate);
-    State *saved = checked_state(instance, state, "fmi2SerializeFMUstate");
-    if (saved == NULL || serializedState == NULL)
-        return saved ? REFUSE(instance, "fmi2SerializeFMUstate: the buffer is NULL") : fmi2Error;
-    return (fmi2Status)bridge_serialize(&instance->bridge, "fmi2SerializeFMUstate", &saved->slave, saved->mode,
-                                        saved->time, serializedState, size);
+    return (fmi2Status)bridge_serialize(&instance->bridge, "fmi2SerializeFMUstate", state, serializedState, size);
 }
 
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                           fmi2FMUstate *state)
 {
     ENTER(fmi2DeSerializeFMUstate);
-    if (serializedState == NULL || state == NULL)
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: the bytes or the state pointer are NULL");
-    SlaveState slave = {NULL, NULL};
-    int mode = INSTANTIATED;
-    double time = 0.0;
-    Status status = bridge_deserialize(&instance->bridge, "fmi2DeSerializeFMUstate", serializedState, size,
-                                       TERMINATED, &slave, &mode, &time);
-    if (status >= STATUS_ERROR)
-        return (fmi2Status)status;
-    State *restored = calloc(1, sizeof *restored);
-    if (restored == NULL) {
-        bridge_free_state(&slave);
-        return REFUSE(instance, "fmi2DeSerializeFMUstate: out of memory");
-    }
-    restored->magic = STATE_MAGIC;
-    restored->mode = mode;
-    restored->time = time;
-    restored->slave = slave;
-    *state = restored;
-    return fmi2OK;
+    return (fmi2Status)bridge_deserialize(&instance->bridge, "fmi2DeSerializeFMUstate", serializedState, size,
+                                          TERMINATED, state);
 }

@@ -77,7 +77,6 @@ static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", 
 #define MASK_UNSUPPORTED ANY_MODE /* refused in every mode, with the reason */
 
 #define INSTANCE_MAGIC 0x464d5533u /* "FMU3" */
-#define STATE_MAGIC 0x53544133u    /* "STA3" */
 
 typedef struct {
     unsigned magic;
@@ -87,13 +86,6 @@ typedef struct {
     int mode;
     double time;
 } Instance;
-
-typedef struct {
-    unsigned magic;
-    int mode;
-    double time;
-    SlaveState slave;
-} State;
 
 #define REFUSE(instance, ...) ((fmi3Status)bridge_refuse(&(instance)->bridge, __VA_ARGS__))
 
@@ -696,117 +688,43 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clockRe
     UNSUPPORTED(fmi3ActivateModelPartition);
 }
 
-/* --- FMU state ---------------------------------------------------------------------------------- */
-
-static State *checked_state(Instance *instance, fmi3FMUState state, const char *function)
-{
-    State *checked_one = state;
-    if (checked_one == NULL || checked_one->magic != STATE_MAGIC) {
-        REFUSE(instance, "%s: the FMU state is not one this FMU made", function);
-        return NULL;
-    }
-    return checked_one;
-}
+/* --- FMU state: the bridge's (slave_bridge.h), with this front end's mode and time ------------- */
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     ENTER(fmi3GetFMUState);
-    if (state == NULL)
-        return REFUSE(instance, "fmi3GetFMUState: the state pointer is NULL");
-    State *saved = *state;
-    if (saved != NULL && saved->magic != STATE_MAGIC)
-        return REFUSE(instance, "fmi3GetFMUState: the state to overwrite is not one this FMU made");
-    SlaveState fresh = {NULL, NULL};
-    Status status = bridge_get_state(&instance->bridge, "fmi3GetFMUState", &fresh);
-    if (status >= STATUS_ERROR)
-        return (fmi3Status)status;
-    if (saved == NULL) {
-        saved = calloc(1, sizeof *saved);
-        if (saved == NULL) {
-            bridge_free_state(&fresh);
-            return REFUSE(instance, "fmi3GetFMUState: out of memory");
-        }
-    } else {
-        bridge_free_state(&saved->slave); /* overwrite the state the host passed in */
-    }
-    saved->magic = STATE_MAGIC;
-    saved->mode = instance->mode;
-    saved->time = instance->time;
-    saved->slave = fresh;
-    *state = saved;
-    return fmi3OK;
+    return (fmi3Status)bridge_save_state(&instance->bridge, "fmi3GetFMUState", state, instance->mode, instance->time);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 {
     ENTER(fmi3SetFMUState);
-    State *saved = checked_state(instance, state, "fmi3SetFMUState");
-    if (saved == NULL)
-        return fmi3Error;
-    Status status = bridge_set_state(&instance->bridge, "fmi3SetFMUState", &saved->slave);
-    if (status < STATUS_ERROR) { /* the slave checks the state completely before it changes anything */
-        instance->mode = saved->mode;
-        instance->time = saved->time;
-    }
-    return (fmi3Status)status;
+    return (fmi3Status)bridge_restore_state(&instance->bridge, "fmi3SetFMUState", state, &instance->mode,
+                                            &instance->time);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     ENTER(fmi3FreeFMUState);
-    if (state == NULL || *state == NULL)
-        return fmi3OK;
-    State *saved = checked_state(instance, *state, "fmi3FreeFMUState");
-    if (saved == NULL)
-        return fmi3Error;
-    bridge_free_state(&saved->slave);
-    saved->magic = 0;
-    free(saved);
-    *state = NULL;
-    return fmi3OK;
+    return (fmi3Status)bridge_release_state(&instance->bridge, "fmi3FreeFMUState", state);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {
     ENTER(fmi3SerializedFMUStateSize);
-    State *saved = checked_state(instance, state, "fmi3SerializedFMUStateSize");
-    if (saved == NULL || size == NULL)
-        return saved ? REFUSE(instance, "fmi3SerializedFMUStateSize: the size pointer is NULL") : fmi3Error;
-    return (fmi3Status)bridge_serialized_size(&instance->bridge, "fmi3SerializedFMUStateSize", &saved->slave, size);
+    return (fmi3Status)bridge_serialized_size(&instance->bridge, "fmi3SerializedFMUStateSize", state, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte serializedState[], size_t size)
 {
     ENTER(fmi3SerializeFMUState);
-    State *saved = checked_state(instance, state, "fmi3SerializeFMUState");
-    if (saved == NULL || serializedState == NULL)
-        return saved ? REFUSE(instance, "fmi3SerializeFMUState: the buffer is NULL") : fmi3Error;
-    return (fmi3Status)bridge_serialize(&instance->bridge, "fmi3SerializeFMUState", &saved->slave, saved->mode,
-                                        saved->time, (char *)serializedState, size);
+    return (fmi3Status)bridge_serialize(&instance->bridge, "fmi3SerializeFMUState", state, (char *)serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
-                                   fmi3FMUState *state)
+                                          fmi3FMUState *state)
 {
     ENTER(fmi3DeserializeFMUState);
-    if (serializedState == NULL || state == NULL)
-        return REFUSE(instance, "fmi3DeserializeFMUState: the bytes or the state pointer are NULL");
-    SlaveState slave = {NULL, NULL};
-    int mode = INSTANTIATED;
-    double time = 0.0;
-    Status status = bridge_deserialize(&instance->bridge, "fmi3DeserializeFMUState", (const char *)serializedState,
-                                       size, TERMINATED, &slave, &mode, &time);
-    if (status >= STATUS_ERROR)
-        return (fmi3Status)status;
-    State *restored = calloc(1, sizeof *restored);
-    if (restored == NULL) {
-        bridge_free_state(&slave);
-        return REFUSE(instance, "fmi3DeserializeFMUState: out of memory");
-    }
-    restored->magic = STATE_MAGIC;
-    restored->mode = mode;
-    restored->time = time;
-    restored->slave = slave;
-    *state = restored;
-    return fmi3OK;
+    return (fmi3Status)bridge_deserialize(&instance->bridge, "fmi3DeserializeFMUState", (const char *)serializedState, size,
+                                          TERMINATED, state);
 }

@@ -678,23 +678,96 @@ Status bridge_check_set(const Bridge *bridge, const char *function, const unsign
     return STATUS_OK;
 }
 
+#define STATE_MAGIC 0x53544154u /* "STAT" */
+
+/* the host's state, if this library made it; else logs why and returns NULL */
+static FmuState *checked_state(const Bridge *bridge, void *state, const char *function)
+{
+    FmuState *checked_one = state;
+    if (checked_one == NULL || checked_one->magic != STATE_MAGIC) {
+        bridge_refuse(bridge, "%s: the FMU state is not one this FMU made", function);
+        return NULL;
+    }
+    return checked_one;
+}
+
+Status bridge_save_state(Bridge *bridge, const char *function, void **state, int mode, double time)
+{
+    if (state == NULL)
+        return bridge_refuse(bridge, "%s: the state pointer is NULL", function);
+    FmuState *saved = *state;
+    if (saved != NULL && saved->magic != STATE_MAGIC)
+        return bridge_refuse(bridge, "%s: the state to overwrite is not one this FMU made", function);
+    SlaveState fresh = {NULL, NULL};
+    Status status = bridge_get_state(bridge, function, &fresh);
+    if (status >= STATUS_ERROR)
+        return status;
+    if (saved == NULL) {
+        saved = calloc(1, sizeof *saved);
+        if (saved == NULL) {
+            bridge_free_state(&fresh);
+            return bridge_refuse(bridge, "%s: out of memory", function);
+        }
+    } else {
+        bridge_free_state(&saved->slave); /* overwrite the state the host passed in */
+    }
+    saved->magic = STATE_MAGIC;
+    saved->mode = mode;
+    saved->time = time;
+    saved->slave = fresh;
+    *state = saved;
+    return status;
+}
+
+Status bridge_restore_state(Bridge *bridge, const char *function, void *state, int *mode, double *time)
+{
+    FmuState *saved = checked_state(bridge, state, function);
+    if (saved == NULL)
+        return STATUS_ERROR;
+    Status status = bridge_set_state(bridge, function, &saved->slave);
+    if (status < STATUS_ERROR) { /* the slave checks the state completely before it changes anything */
+        *mode = saved->mode;
+        *time = saved->time;
+    }
+    return status;
+}
+
+Status bridge_release_state(Bridge *bridge, const char *function, void **state)
+{
+    if (state == NULL || *state == NULL)
+        return STATUS_OK;
+    FmuState *saved = checked_state(bridge, *state, function);
+    if (saved == NULL)
+        return STATUS_ERROR;
+    bridge_free_state(&saved->slave);
+    saved->magic = 0;
+    free(saved);
+    *state = NULL;
+    return STATUS_OK;
+}
+
 #define SERIAL_MAGIC "FMUSTAT2"
 #define SERIAL_HEADER (8 + 4 + 4 + 8)
 
-Status bridge_serialized_size(Bridge *bridge, const char *function, SlaveState *state, size_t *size)
+Status bridge_serialized_size(Bridge *bridge, const char *function, void *state, size_t *size)
 {
+    FmuState *saved = checked_state(bridge, state, function);
+    if (saved == NULL || size == NULL)
+        return saved ? bridge_refuse(bridge, "%s: the size pointer is NULL", function) : STATUS_ERROR;
     size_t length = 0;
-    Status status = bridge_state_size(bridge, function, state, &length);
+    Status status = bridge_state_size(bridge, function, &saved->slave, &length);
     if (status < STATUS_ERROR)
         *size = SERIAL_HEADER + length;
     return status;
 }
 
-Status bridge_serialize(Bridge *bridge, const char *function, SlaveState *state, int mode, double time, char *buffer,
-                        size_t size)
+Status bridge_serialize(Bridge *bridge, const char *function, void *state, char *buffer, size_t size)
 {
+    FmuState *saved = checked_state(bridge, state, function);
+    if (saved == NULL || buffer == NULL)
+        return saved ? bridge_refuse(bridge, "%s: the buffer is NULL", function) : STATUS_ERROR;
     size_t length = 0;
-    Status status = bridge_state_size(bridge, function, state, &length);
+    Status status = bridge_state_size(bridge, function, &saved->slave, &length);
     if (status >= STATUS_ERROR)
         return status;
     if (size != SERIAL_HEADER + length)
@@ -702,33 +775,35 @@ Status bridge_serialize(Bridge *bridge, const char *function, SlaveState *state,
                              SERIAL_HEADER + length);
     if (length > UINT32_MAX)
         return bridge_refuse(bridge, "%s: the state's %zu bytes do not fit its header", function, length);
-    int32_t mode_field = mode;
+    int32_t mode = saved->mode;
     uint32_t slave_length = (uint32_t)length;
     memcpy(buffer, SERIAL_MAGIC, 8);
-    memcpy(buffer + 8, &mode_field, sizeof mode_field);
+    memcpy(buffer + 8, &mode, sizeof mode);
     memcpy(buffer + 12, &slave_length, sizeof slave_length);
-    memcpy(buffer + 16, &time, sizeof time);
-    return bridge_state_write(bridge, function, state, buffer + SERIAL_HEADER, length);
+    memcpy(buffer + 16, &saved->time, sizeof saved->time);
+    return bridge_state_write(bridge, function, &saved->slave, buffer + SERIAL_HEADER, length);
 }
 
 Status bridge_deserialize(Bridge *bridge, const char *function, const char *bytes, size_t size, int last_mode,
-                          SlaveState *state, int *mode, double *time)
+                          void **state)
 {
+    if (bytes == NULL || state == NULL)
+        return bridge_refuse(bridge, "%s: the bytes or the state pointer are NULL", function);
     if (size < 8 || memcmp(bytes, SERIAL_MAGIC, 8) != 0)
         return bridge_refuse(bridge, "%s: the %zu bytes are not a serialized state of this FMU", function, size);
     if (size < SERIAL_HEADER)
         return bridge_refuse(bridge, "%s: the state is truncated: %zu bytes, shorter than its header", function,
                              size);
-    int32_t mode_field;
+    int32_t mode;
     uint32_t length;
-    double header_time;
-    memcpy(&mode_field, bytes + 8, sizeof mode_field);
+    double time;
+    memcpy(&mode, bytes + 8, sizeof mode);
     memcpy(&length, bytes + 12, sizeof length);
-    memcpy(&header_time, bytes + 16, sizeof header_time);
+    memcpy(&time, bytes + 16, sizeof time);
     if (size < SERIAL_HEADER + (size_t)length)
         return bridge_refuse(bridge, "%s: the state is truncated: %zu of %zu bytes", function, size,
                              SERIAL_HEADER + (size_t)length);
-    if (size > SERIAL_HEADER + (size_t)length || mode_field < 0 || mode_field > last_mode || !isfinite(header_time))
+    if (size > SERIAL_HEADER + (size_t)length || mode < 0 || mode > last_mode || !isfinite(time))
         return bridge_refuse(bridge, "%s: the %zu bytes are not a serialized state of this FMU", function, size);
     SlaveState slave = {NULL, NULL};
     int has_time = 0;
@@ -737,13 +812,20 @@ Status bridge_deserialize(Bridge *bridge, const char *function, const char *byte
                                       &has_time, &model_time);
     if (status >= STATUS_ERROR)
         return status;
-    if (has_time && !bridge_same_time(model_time, header_time, 0.0)) {
+    if (has_time && !bridge_same_time(model_time, time, 0.0)) {
         bridge_free_state(&slave);
-        return bridge_refuse(bridge, "%s: the state's time %.17g s is not its model's time %.17g s", function,
-                             header_time, model_time);
+        return bridge_refuse(bridge, "%s: the state's time %.17g s is not its model's time %.17g s", function, time,
+                             model_time);
     }
-    *state = slave;
-    *mode = mode_field;
-    *time = header_time;
+    FmuState *restored = calloc(1, sizeof *restored);
+    if (restored == NULL) {
+        bridge_free_state(&slave);
+        return bridge_refuse(bridge, "%s: out of memory", function);
+    }
+    restored->magic = STATE_MAGIC;
+    restored->mode = mode;
+    restored->time = time;
+    restored->slave = slave;
+    *state = restored;
     return STATUS_OK;
 }

@@ -114,16 +114,32 @@ Status bridge_check_get(const Bridge *bridge, const char *function, const unsign
 Status bridge_check_set(const Bridge *bridge, const char *function, const unsigned vr[], size_t n,
                         const void *values, int kind, const char *const type_names[], int fixed_open);
 
+/* The FMU states a front end hands its host (FMI 2.0 and 3.0 alike): the slave's state with the front
+ * end's mode and time.  `state` below is the host's pointer; one this library did not make is refused. */
+typedef struct {
+    unsigned magic;
+    int mode;
+    double time;
+    SlaveState slave;
+} FmuState;
+
+/* the slave's current state with `mode` and `time` into *state: a new one when *state is NULL, else the
+ * one the host passes in, overwritten */
+Status bridge_save_state(Bridge *bridge, const char *function, void **state, int mode, double time);
+/* the slave back to `state`; *mode and *time become the state's when it succeeds, else nothing changes */
+Status bridge_restore_state(Bridge *bridge, const char *function, void *state, int *mode, double *time);
+/* frees *state and sets it to NULL (NULL or *state NULL: nothing to do) */
+Status bridge_release_state(Bridge *bridge, const char *function, void **state);
+
 /* The serialized form of a state: "FMUSTAT2" magic (8 bytes), the front end's mode (int32) and the
  * length of the slave's bytes (uint32), the time (double), all in the host's byte order, then the
  * slave's own bytes (its state_to_bytes, which names the FMU it belongs to): the length tells a
  * truncated state. */
-Status bridge_serialized_size(Bridge *bridge, const char *function, SlaveState *state, size_t *size);
-Status bridge_serialize(Bridge *bridge, const char *function, SlaveState *state, int mode, double time, char *buffer,
-                        size_t size);
-/* a state from serialized bytes, refused when they are not one, are truncated, carry a mode outside
- * 0..last_mode or a time that is not the time its model holds */
+Status bridge_serialized_size(Bridge *bridge, const char *function, void *state, size_t *size);
+Status bridge_serialize(Bridge *bridge, const char *function, void *state, char *buffer, size_t size);
+/* a new state from serialized bytes into *state, refused when they are not one, are truncated, carry
+ * a mode outside 0..last_mode or a time that is not the time its model holds */
 Status bridge_deserialize(Bridge *bridge, const char *function, const char *bytes, size_t size, int last_mode,
-                          SlaveState *state, int *mode, double *time);
+                          void **state);
 
 #endif

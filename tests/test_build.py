@@ -119,3 +119,24 @@ def test_only_the_python_loader_and_the_bridge_call_python():
     assert "py." not in native.SOURCE.read_text()
     for part in native.CORE:  # no FMI 2.0 type or function in the core (fmi2Status, fmi2Component, ...)
         assert not re.findall(r"\bfmi2[A-Z]\w*", part.read_text()), part.name
+
+
+def test_the_fmi3_front_end_compiles_against_the_limited_api_of_python_3_9_and_calls_python_only_through_the_core():
+    """The FMI 3.0 front end under the same stable-ABI check as the FMI 2.0 one, with no py. call and no copy of
+    the core: the core stays free of FMI 3.0 names as of FMI 2.0 ones."""
+    import re
+    import subprocess
+    import sysconfig
+
+    from cosim_build import native
+
+    completed = subprocess.run(["gcc", "-std=gnu11", "-fsyntax-only", "-Wall", "-Wextra", "-Werror",
+                                "-Wno-deprecated-declarations", "-DCHECK_STABLE_ABI",
+                                f"-I{sysconfig.get_paths()['include']}", str(native.SOURCE3)],
+                               capture_output=True, text=True)
+    assert completed.returncode == 0, completed.stderr
+    assert "py." not in native.SOURCE3.read_text()
+    for part in native.CORE:
+        assert not re.findall(r"\bfmi3[A-Z]\w*", part.read_text()), part.name
+    assert [name for name, _ in native.sources(3)] == ["fmi3_python.c", "fmi3Functions.h", "fmi3FunctionTypes.h",
+                                                       "fmi3PlatformTypes.h", *(p.name for p in native.CORE)]
