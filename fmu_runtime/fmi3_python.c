@@ -23,7 +23,7 @@
  *    plain message (no format, no varargs); fmi3Boolean is one byte (bool); start, stop and
  *    tolerance come with fmi3EnterInitializationMode; fmi3DoStep sets eventHandlingNeeded,
  *    terminateSimulation and earlyReturn to false and lastSuccessfulTime to the end of the step
- *    (or, when refused or failed, to the instance's time).
+ *    (to the instance's time when a step it may take is refused or fails).
  *  - FMU states through the same slave protocol and the same serialized form as FMI 2.0.
  */
 #include <math.h>

@@ -1,7 +1,6 @@
 """The FMI 3.0 FMUs: valid, typed like their FMI 2.0 twins, the same bits alone and in the closed loop, and the
 FMI 2.0 tests' misuse sequences translated (fmi3Error, logged with loggingOn false or true, nothing changed)."""
 import ctypes
-import hashlib
 import math
 import re
 import subprocess
@@ -483,6 +482,8 @@ def test_fmpy_alone_simulates_every_fmi3_fmu_under_every_cpython(fmpy_pythons, f
 
 @pytest.mark.parametrize("identifier", IDENTIFIERS)
 def test_fmusim_runs_every_fmi3_fmu_as_fmpy_does(fmi3_paths, tmp_path, identifier):
+    """The Reference FMUs' fmusim (built by /work/shared/tools/build_fmusim.sh, see tests/outside_tools.py; the test
+    skips and says where it looked when it is not built): every output at every point, to its CSV's digits."""
     fmusim = outside_tool("fmusim")
     output = tmp_path / "out.csv"
     completed = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "5", "--output-interval", "0.05",
@@ -491,7 +492,6 @@ def test_fmusim_runs_every_fmi3_fmu_as_fmpy_does(fmi3_paths, tmp_path, identifie
     assert completed.returncode == 0, completed.stderr[-2000:]
     table = np.genfromtxt(output, delimiter=",", names=True)
     reference = simulate_fmu(str(fmi3_paths[identifier]), stop_time=5.0, step_size=0.05, output_interval=0.05)
-    assert len(table) == len(reference) == 101
-    first = reference.dtype.names[1]
-    np.testing.assert_allclose(table[first], reference[first], rtol=1e-15, atol=0)  # CSV: 16 significant digits
-    assert hashlib.sha256(output.read_bytes()).hexdigest()
+    assert len(table) == len(reference) == 101 and table.dtype.names == reference.dtype.names
+    for name in reference.dtype.names:  # the CSV holds 16 significant digits
+        np.testing.assert_allclose(table[name], reference[name].astype(float), rtol=1e-15, atol=0, err_msg=name)
