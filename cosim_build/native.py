@@ -29,7 +29,8 @@ __all__ = ["COMPILER", "FLAGS", "SOURCE", "SOURCE3", "FMI3_HEADERS", "CORE", "Na
 
 #: the FMI 2.0 front end
 SOURCE = Path(fmu_runtime.__file__).with_name("fmi2_python.c")
-#: the FMI 3.0 front end and the headers of FMI 3.0.2 it compiles against (fmi-standard, tag v3.0.2, unchanged; BSD-2-Clause)
+#: the FMI 3.0 front end and the headers of FMI 3.0.2 it compiles against (fmi-standard's tag v3.0.2, unchanged,
+#: BSD-2-Clause)
 SOURCE3 = SOURCE.with_name("fmi3_python.c")
 FMI3_HEADERS = tuple(SOURCE.with_name(name) for name in ("fmi3Functions.h", "fmi3FunctionTypes.h",
                                                          "fmi3PlatformTypes.h"))

@@ -156,7 +156,7 @@ def build_command(arguments) -> None:
     import cosim_build as build
 
     fmus, ssp = built(Path(arguments.out) if arguments.out else None)
-    for path in fmus + [ssp, build.kite_ssp_path(ssp)]:
+    for path in fmus + [build.fmi3_twin(path) for path in fmus] + [ssp, build.kite_ssp_path(ssp)]:
         print(path)
 
 
@@ -216,7 +216,8 @@ def parser() -> argparse.ArgumentParser:
     _run_parser(commands)
     build_parser = commands.add_parser("build", help="build the FMUs and the two SSPs (laboratory, KITE in orbit)")
     build_parser.add_argument("--out", metavar="DIR",
-                              help="write DIR/fmus/*.fmu and DIR/ssp/tethered_pointing.ssp (default: the source "
+                              help="write DIR/fmus/*.fmu, their FMI 3.0 twins DIR/fmus3/*.fmu and "
+                                   "DIR/ssp/tethered_pointing.ssp (default: the source "
                                    "checkout, or for an installed package a per-user cache)")
     build_parser.set_defaults(action=build_command)
     info_parser = commands.add_parser("info", help="variables, units, parameter sets and default experiment of an "

@@ -718,13 +718,14 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte serializedState[], size_t size)
 {
     ENTER(fmi3SerializeFMUState);
-    return (fmi3Status)bridge_serialize(&instance->bridge, "fmi3SerializeFMUState", state, (char *)serializedState, size);
+    return (fmi3Status)bridge_serialize(&instance->bridge, "fmi3SerializeFMUState", state, (char *)serializedState,
+                                        size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
-                                          fmi3FMUState *state)
+                                   fmi3FMUState *state)
 {
     ENTER(fmi3DeserializeFMUState);
-    return (fmi3Status)bridge_deserialize(&instance->bridge, "fmi3DeserializeFMUState", (const char *)serializedState, size,
-                                          TERMINATED, state);
+    return (fmi3Status)bridge_deserialize(&instance->bridge, "fmi3DeserializeFMUState", (const char *)serializedState,
+                                          size, TERMINATED, state);
 }

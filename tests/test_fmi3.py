@@ -79,8 +79,8 @@ def test_every_variable_is_its_fmi2_twins_typed_with_the_same_unit_description_a
     assert len(variables) == len(two.modelVariables)
     for old, new in zip(two.modelVariables, variables):
         assert new.type == TYPES[old.type]
-        for field in ("name", "valueReference", "description", "causality", "variability", "unit", "displayUnit",
-                      "start", "min", "max"):
+        for field in ("name", "valueReference", "description", "causality", "variability", "initial", "unit",
+                      "displayUnit", "start", "min", "max"):
             assert getattr(new, field) == getattr(old, field), (old.name, field)
     units = {u.name: _unit(u) for u in two.unitDefinitions}
     assert {u.name: _unit(u) for u in three.unitDefinitions if u.name in units} == units
