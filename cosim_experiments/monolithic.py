@@ -1,15 +1,19 @@
-"""The monolithic reference: the same four models in one process, without FMI.
+"""The monolithic reference and the lean floor: the same four models in one process, without FMI.
 
-Used only for verification.  It calls the plain-Python models that the FMUs
-wrap, with the same parameters, on the same communication step and in the
-same Gauss-Seidel order as the master (controller, table, vehicle, sensor),
-so a co-simulation through the FMUs must reproduce it bit for bit; with a
-finer ``step_size`` it shows the coupling error of the default step.
+Both call the plain-Python models that the FMUs wrap, with the same
+parameters, on the same communication step and in the same Gauss-Seidel
+order as the master (controller, table, vehicle, sensor), so a
+co-simulation through the FMUs must reproduce them bit for bit.
+:func:`simulate_monolithic` records every column (the verification's
+reference; with a finer ``step_size`` it shows the coupling error of the
+default step); :func:`lean_attitude` records the attitude alone into a
+preallocated array, so that its time is the models' own work and little
+else: the benchmark's floor.
 """
 from __future__ import annotations
 
 from dataclasses import fields
-from typing import Dict
+from typing import Dict, NamedTuple
 
 import numpy as np
 
@@ -17,9 +21,20 @@ from controller_fmu.design import ControllerDesign
 from controller_fmu.sampled import SampledController
 from plant_fmu import autocollimator, stepper, vehicle
 
+__all__ = ["COLUMNS", "LaboratoryModels", "laboratory_models", "lean_attitude", "simulate_monolithic"]
+
 COLUMNS = ("table.position", "vehicle.attitude", "vehicle.rate", "vehicle.tension", "sensor.measurement",
            "controller.command", "controller.attitude_prior", "controller.innovation", "controller.cm_estimate",
            "controller.attitude_estimate")
+
+
+class LaboratoryModels(NamedTuple):
+    """The four models of the laboratory, named as the SSD names their components."""
+
+    table: stepper.StepperTable
+    vehicle: vehicle.AirBearingVehicle
+    sensor: autocollimator.Autocollimator
+    controller: SampledController
 
 
 def _parameters(cls, values: Dict[str, object], component: str):
@@ -31,12 +46,13 @@ def _parameters(cls, values: Dict[str, object], component: str):
     return cls(**own)
 
 
-def simulate_monolithic(parameters: Dict[str, object], stop_time: float, step_size: float) -> np.ndarray:
-    """Run the closed loop for ``stop_time`` seconds; columns as the master names them.
+def laboratory_models(parameters: Dict[str, object]) -> LaboratoryModels:
+    """The four models at their initial state, as the FMUs make them after initialization.
 
     ``parameters`` maps ``component.variable`` to SI values (for example
     :attr:`cosim.simulation.SimulationResult.parameters`); the rest are the
-    models' defaults, which are also the FMUs' defaults.
+    models' defaults, which are also the FMUs' defaults.  The controller's
+    design (its LQR and Kalman gains) is computed here.
     """
     table = stepper.StepperTable(_parameters(stepper.StepperTableParameters, parameters, "table"))
     plant = vehicle.AirBearingVehicle(_parameters(vehicle.AirBearingVehicleParameters, parameters, "vehicle"),
@@ -44,15 +60,25 @@ def simulate_monolithic(parameters: Dict[str, object], stop_time: float, step_si
     sensor = autocollimator.Autocollimator(_parameters(autocollimator.AutocollimatorParameters, parameters, "sensor"),
                                            plant.attitude)
     controller = SampledController(_parameters(ControllerDesign, parameters, "controller"))
+    return LaboratoryModels(table, plant, sensor, controller)
+
+
+def simulate_monolithic(parameters: Dict[str, object], stop_time: float, step_size: float) -> np.ndarray:
+    """Run the closed loop for ``stop_time`` seconds; every column of :data:`COLUMNS`, named as the master names them.
+
+    ``parameters``: as for :func:`laboratory_models`.
+    """
+    models = laboratory_models(parameters)
+    table, plant, sensor, controller = models
     ticks = round(stop_time / step_size)
     data = np.zeros(ticks + 1, dtype=[("time", np.float64)] + [(c, np.float64) for c in COLUMNS])
-    models = {"table": table, "vehicle": plant, "sensor": sensor, "controller": controller}
+    named = models._asdict()
 
     def record(row):
         data["time"][row] = row * step_size
         for column in COLUMNS:
             component, variable = column.split(".")
-            data[column][row] = getattr(models[component], variable)
+            data[column][row] = getattr(named[component], variable)
 
     record(0)
     for tick in range(ticks):
@@ -63,3 +89,27 @@ def simulate_monolithic(parameters: Dict[str, object], stop_time: float, step_si
         sensor.step(time, step_size, plant.attitude)
         record(tick + 1)
     return data
+
+
+def lean_attitude(models: LaboratoryModels, stop_time: float, step_size: float) -> np.ndarray:
+    """Step ``models`` (from :func:`laboratory_models`) for ``stop_time`` seconds; the attitude at each point [rad].
+
+    The loop does what a Gauss-Seidel step of the master makes the models do,
+    each model's ``step(t, h, input)`` with the output its predecessor has
+    just set, ``t = k h``, and nothing else but one float stored per step:
+    element ``k`` is ``vehicle.attitude`` at ``t = k h``.
+    """
+    table, plant, sensor, controller = models
+    ticks = round(stop_time / step_size)
+    attitude = np.empty(ticks + 1)
+    attitude[0] = plant.attitude
+    # bound once: the loop is the floor, so it spends nothing on lookups the models do not need
+    step_controller, step_table, step_vehicle, step_sensor = controller.step, table.step, plant.step, sensor.step
+    for tick in range(ticks):
+        time = tick * step_size
+        step_controller(time, step_size, sensor.measurement)
+        step_table(time, step_size, controller.command)
+        step_vehicle(time, step_size, table.position)
+        step_sensor(time, step_size, plant.attitude)
+        attitude[tick + 1] = plant.attitude
+    return attitude
