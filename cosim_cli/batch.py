@@ -103,3 +103,4 @@ def bench_command(arguments) -> None:
         bench.run_benchmark(ssp_path, out, repetitions=arguments.repetitions, quick=arguments.quick,
                             campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours)
     print((out / "bench.md").read_text())
+    print(f"cosim bench: wrote {out / 'bench.md'} and {out / 'bench.json'}")

@@ -108,7 +108,11 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False
                   campaign: bool = True, soak_hours: float = 24.0) -> dict:
     """Measure everything and write ``out/bench.json`` and ``out/bench.md``.
 
-    ``quick`` shortens every run (for the test that the benchmark works);
+    Every row runs ``repetitions`` times but the slow peers'
+    (:data:`~cosim_tools.bench_peers.SLOW`, at most 3) and the scaling's (at
+    most 3), each saying how many it ran; ``quick`` shortens every run and
+    repeats each once, leaves out the ``cosim reproduce`` campaign and soaks
+    at most 0.05 h (for the test that the benchmark works);
     ``campaign`` times the whole paper reproduction; ``soak_hours`` = 0 skips the soak.
     The comparisons run on one core, the first this process may use.
     """
@@ -117,29 +121,39 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False
 
     from .bench_campaign import throughput
 
+    if quick:  # a check that it works: every part once and short, well under a minute on an idle machine
+        repetitions, campaign, soak_hours = 1, False, min(soak_hours, 0.05)
     stop = 50.0 if quick else 500.0
     all_cpus = sorted(os.sched_getaffinity(0))
     cpu = all_cpus[0]
     results: Dict[str, object] = {"machine": machine(), "repetitions": repetitions, "step_size": 0.05,
                                   "stop_time": stop, "cpu": cpu}
-    results["peers"] = compare_peers(ssp_path, repetitions, stop, 0.05, cpu, all_cpus)
-    results["ecos_check"] = ecos_trajectory_check(ssp_path, 20.0 if quick else 100.0)
+    seconds: Dict[str, float] = {}
+
+    def measure(part: str, function, *args, **kwargs):
+        started = time.perf_counter()
+        results[part] = function(*args, **kwargs)
+        seconds[part] = time.perf_counter() - started
+
+    measure("peers", compare_peers, ssp_path, repetitions, stop, 0.05, cpu, all_cpus)
+    measure("ecos_check", ecos_trajectory_check, ssp_path, 20.0 if quick else 100.0)
     with pinned([cpu]):
-        results["csv"] = csv_cost(ssp_path, repetitions, stop)
-    results["process"] = process_seconds(ssp_path, 1 if quick else repetitions, [cpu], stop)
-    results["startup"] = startup_costs(ssp_path, [cpu], stop)
+        measure("csv", csv_cost, ssp_path, repetitions, stop)
+    measure("process", process_seconds, ssp_path, repetitions, [cpu], stop)
+    measure("startup", startup_costs, ssp_path, repetitions, [cpu], stop)
     plan = load_campaign(THROUGHPUT_CAMPAIGN)
     plan = replace(plan, runs=4) if quick else plan
-    results["throughput"] = throughput(plan, ssp_path, rounds=1 if quick else 3)
-    results["scaling"] = scaling(ssp_path, 1 if quick else min(repetitions, 3), cpu,
-                                 durations=(10.0, 50.0) if quick else (100.0, 500.0, 1000.0, 5000.0),
-                                 loops=(1, 2) if quick else (1, 2, 4, 8), loop_stop_time=stop)
-    results["accuracy"] = accuracy_of_the_default_step(ssp_path, stop)
-    results["boundary"] = bench_boundary()
+    measure("throughput", throughput, plan, ssp_path, rounds=repetitions)
+    measure("scaling", scaling, ssp_path, min(repetitions, 3), cpu,
+            durations=(10.0, 50.0) if quick else (100.0, 500.0, 1000.0, 5000.0),
+            loops=(1, 2) if quick else (1, 2, 4, 8), loop_stop_time=stop)
+    measure("accuracy", accuracy_of_the_default_step, ssp_path, stop)
+    measure("boundary", bench_boundary)
     if campaign:
-        results["reproduce_seconds_by_jobs"] = bench_reproduce(ssp_path)
+        measure("reproduce_seconds_by_jobs", bench_reproduce, ssp_path)
     if soak_hours > 0:
-        results["soak"] = bench_soak(ssp_path, soak_hours)
+        measure("soak", bench_soak, ssp_path, soak_hours)
+    results["benchmark_seconds_by_part"] = seconds
     results["machine"]["load_average_at_end"] = os.getloadavg()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

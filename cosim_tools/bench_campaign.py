@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import json
+import re
 import statistics
+import subprocess
+import sys
 import tempfile
+import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Dict, List, Sequence
@@ -46,6 +51,18 @@ def benchmark(campaign: Campaign, ssp_path, local_workers: Sequence[int] = (1, 2
     return rows
 
 
+def command_file(campaign: Campaign, ssp_path, folder: Path) -> Path:
+    """A copy of the campaign's file in ``folder`` with its ``runs`` and ``ssp_path``: what ``cosim campaign`` reads."""
+    text = campaign.source.read_text(encoding="utf-8")
+    text, replaced = re.subn(r"(?m)^runs\s*=.*$", f"runs = {campaign.runs}", text)
+    if replaced != 1:
+        raise CosimError(f"{campaign.source}: expected one 'runs = N' line, found {replaced}")
+    text = text.replace("[campaign]", f"[campaign]\nssp = {json.dumps(str(Path(ssp_path).resolve()))}", 1)
+    path = Path(folder) / campaign.source.name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
                rounds: int = 3) -> Dict[str, object]:
     """Runs per second per worker against the inverse of one run's stepping time alone, and the gain of workers.
@@ -61,6 +78,11 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
     runs/s per worker times it is the share of the workers' time spent
     stepping (a median would leave out of the reference the slow steps the
     elapsed time holds).
+
+    Beside each campaign run in this process, the whole command
+    ``cosim campaign FILE --workers N`` runs as a process of its own (its
+    interpreter, imports, pool and fork server, table and plots), in the
+    same round: ``command_runs_per_second``.
     """
     result: Dict[str, object] = {"stop_time": campaign.stop_time, "runs": 0, "rounds": rounds, "by_workers": {},
                                  "speedup": {}}
@@ -71,6 +93,7 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
         run_campaign(replace(campaign, runs=2, output=Path(folder) / "warm-up"), ssp_path, LocalBackend(1),
                      progress=False, plots=False)
         reference = None
+        toml = command_file(campaign, ssp_path, Path(folder))
         for round_number in range(rounds):
             for count in workers:
                 output = Path(folder) / f"{round_number}-{count}"
@@ -82,11 +105,17 @@ def throughput(campaign: Campaign, ssp_path, workers: Sequence[int] = (1, 2),
                     raise CosimError(f"throughput: no run of the campaign on {count} workers succeeded "
                                      f"({next(iter(records))['error'] if records else 'none ran'})")
                 stepping += steps
+                command = [sys.executable, "-m", "cosim_cli", "campaign", str(toml), "--workers", str(count),
+                           "--no-progress", "--out", str(output) + "-command"]
+                started = time.perf_counter()
+                subprocess.run(command, check=True, stdout=subprocess.DEVNULL, timeout=1800)
+                command_seconds = time.perf_counter() - started
                 reference = reference if reference is not None else run.table
                 same[count] = same[count] and _same_rows(run.table, reference)
                 result["runs"] = run.executed
                 measured[count].append({"runs_per_second": run.executed / run.elapsed, "seconds": run.elapsed,
-                                        "stepping_seconds": statistics.fmean(steps)})
+                                        "stepping_seconds": statistics.fmean(steps),
+                                        "command_runs_per_second": run.executed / command_seconds})
     first = measured[workers[0]]
     for count, rows in measured.items():
         result["by_workers"][str(count)] = {

@@ -12,8 +12,8 @@ from typing import List, Sequence
 
 from cosim_experiments.readme_rows import command, replace_section
 
-from .bench_peers import PEERS, paired_ratio
-from .bench_report import targets
+from .bench_peers import PEERS, REFERENCE
+from .bench_report import NOT_MEASURED, why_not_ranked, peer_ratio, ranked, targets, verdict
 
 __all__ = ["BEGIN", "END", "RUNS", "rows", "update_readme"]
 
@@ -24,36 +24,44 @@ END = "<!-- end of performance rows -->"
 RUNS = ("bench.json", "bench_repeat.json")
 
 
-def _peer_cell(entry: dict, ours: dict) -> str:
+def _peer_cell(peers: dict, key: str) -> str:
+    if key not in peers:
+        return NOT_MEASURED
+    entry = peers[key]
     if "skipped" in entry:
         return f"did not run: {entry['skipped']}"
-    ratio = "" if entry is ours else f"; {paired_ratio(entry['runs'], ours['runs']):.2f}× ours"
-    return f"{entry['median']:.3f} ({entry['min']:.2f}–{entry['max']:.2f}{ratio})"
+    if not ranked(peers, key):
+        ratio = "; " + why_not_ranked(entry)
+    else:
+        value = None if key == REFERENCE[key] else peer_ratio(peers, key, REFERENCE[key])
+        ratio = "" if value is None else f"; {value:.2f}× ours"
+    runs = entry.get("repetitions", len(entry["runs"]))
+    return f"{entry['median']:.3f} ({entry['min']:.2f}–{entry['max']:.2f}, runs: {runs}{ratio})"
 
 
 def rows(runs: Sequence[dict]) -> List[str]:
-    """Each peer's whole run and stepping, then each target of the issue, one column per benchmark run."""
-    header = " | ".join(f"`{name[:-5]}.md`" for name in RUNS[:len(runs)])
-    lines = [f"| 500 s of fine pointing, step 0.05 s, one core [s] (spread; ratio) | {header} | target |",
-             "|---" * (len(runs) + 2) + "|"]
+    """Each peer's whole run and stepping, then each target of the issue, one column per benchmark run.
+
+    A figure a run's file does not hold (written before the benchmark
+    measured it) is :data:`~cosim_tools.bench_report.NOT_MEASURED`.
+    """
+    names = [name[:-5] for name in RUNS[:len(runs)]]
+    header = " | ".join(f"`{name}.md`" for name in names)
+    lines = [f"| 500 s of fine pointing, step 0.05 s, one core [s] (spread, runs; ratio to ours with the same "
+             f"algorithm) | {header} | target |", "|---" * (len(runs) + 2) + "|"]
     for key, label in PEERS.items():
-        if not any(key in run["peers"] for run in runs):
-            continue
-        cells = [_peer_cell(run["peers"][key], run["peers"]["master"]) if key in run["peers"] else "—"
-                 for run in runs]
-        lines.append(f"| {label} | {' | '.join(cells)} | |")
-        if all("step" in run["peers"].get(key, {}) for run in runs):
-            steps = " | ".join(f"{run['peers'][key]['step']:.3f}" for run in runs)
+        lines.append(f"| {label} | {' | '.join(_peer_cell(run['peers'], key) for run in runs)} | |")
+        if any("step" in run["peers"].get(key, {}) for run in runs):
+            steps = " | ".join(f"{run['peers'][key]['step']:.3f}" if "step" in run["peers"].get(key, {})
+                               else NOT_MEASURED for run in runs)
             lines.append(f"| … its stepping alone | {steps} | |")
     for measured in zip(*(targets(run) for run in runs)):  # one target, as each run measured it
         cells = []
         for row in measured:
-            value = "not measured" if row["value"] is None else f"{row['value']:.2f}"
+            value = row["note"] if row["value"] is None else f"{row['value']:.2f}"
             cells.append(value if row["met"] in (True, None) else f"**{value}**")
-        met = [row["met"] for row in measured]
-        verdict = "met" if all(met) else ("**not met**" if not any(met) else "met in " + " and ".join(
-            f"`{name[:-5]}`" for name, ok in zip(RUNS, met) if ok))
-        lines.append(f"| {measured[0]['what']} | {' | '.join(cells)} | {measured[0]['bound']}: {verdict} |")
+        lines.append(f"| {measured[0]['what']} | {' | '.join(cells)} | "
+                     f"{verdict([row['met'] for row in measured], names, measured[0]['bound'])} |")
     return lines
 
 
@@ -64,4 +72,7 @@ def update_readme(readme: Path = ROOT / "README.md", folder: Path = ROOT / "benc
 
 
 if __name__ == "__main__":
-    sys.exit(command(None, __doc__.splitlines()[0], update_readme, "cosim_tools.bench_readme"))
+    status = command(None, __doc__.splitlines()[0], update_readme, "cosim_tools.bench_readme")
+    if status == 0 and "--check" not in sys.argv[1:]:
+        print(f"the Performance rows of {ROOT / 'README.md'} are those of {', '.join(f'bench/{name}' for name in RUNS)}")
+    sys.exit(status)

@@ -86,7 +86,7 @@ def scaling(ssp_path, repetitions: int, cpu: int, durations: Sequence[float], lo
 
     ``loops`` must hold 1: the durations run on the one-loop SSP.
     """
-    results: Dict[str, dict] = {}
+    results: Dict[str, object] = {"repetitions": repetitions}
     with tempfile.TemporaryDirectory(prefix="cosim_bench_loops_") as folder, pinned([cpu]):
         paths = {count: replicated_ssp(ssp_path, count, Path(folder) / f"loops_{count}.ssp") for count in loops}
         children = {count: EcosChild(paths[count], step_size, [cpu]) for count in loops}

@@ -1,11 +1,15 @@
 """What a whole ``cosim run --no-plot`` process costs, from its start to its exit, and where its start-up goes.
 
-:func:`process_seconds` times the whole process; :func:`startup_costs`
-does its work once more in a child that times each part by wrapping the
-functions that do it (imports, SSP extraction, the FMUs' checks and
-extraction, instantiation, initialization with the controller's design,
-stepping, the comparison with the paper), with the FMU cache and the
-compiled loop either already there or not yet (a first run on a machine).
+:func:`process_seconds` times the whole process, with the built ``.ssp``
+given and, in a checkout with a current build, as the README's Quick start
+runs it (no ``.ssp``: the command checks its build first).
+:func:`startup_costs` runs the same command in children that time each part
+by wrapping the functions that do it (imports, the build's check, SSP
+extraction, the FMUs' checks and extraction, instantiation, initialization
+with the controller's design, stepping, the comparison with the paper), with
+the FMU cache and the compiled loop either already there or not yet (a first
+run on a machine); the interpreter's start and exit are what the child's
+whole process, timed from here, holds besides, so the parts add up to it.
 Children run with Python's bytecode cache on, as in a default installation,
 whatever this process was started with.
 """
@@ -18,9 +22,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict, Sequence
+from typing import Dict, Optional, Sequence
 
-__all__ = ["process_seconds", "startup_costs"]
+__all__ = ["INTERPRETER", "checkout_build", "process_seconds", "startup_costs"]
+
+#: The part of a child's whole process that is neither an import it times nor the command: Python's own.
+INTERPRETER = "the interpreter's start and exit (the whole process less the above)"
 
 
 def _environment(cache_home=None) -> dict:
@@ -34,38 +41,96 @@ def _pin(cpus):
     return lambda: os.sched_setaffinity(0, set(cpus))
 
 
+def checkout_build(ssp_path) -> Optional[str]:
+    """None when ``ssp_path`` is the current build that ``cosim run`` without an ``.ssp`` uses, else why it is not.
+
+    Only then does timing ``cosim run --no-plot`` compare the README's
+    command with ``cosim run SSP --no-plot`` on the same build, without
+    building anything into the checkout.
+    """
+    from cosim_build import builder
+
+    own = builder.default_output() / "ssp" / builder.SSP_NAME
+    if Path(ssp_path).resolve() != own.resolve():
+        return f"the benchmarked .ssp is not the build that `cosim run` uses ({own})"
+    if not builder.is_current():
+        return f"the build in {builder.default_output()} is not current (`cosim build` makes it so)"
+    return None
+
+
+def _run_command(ssp_path, out, stop_time) -> list:
+    ssp = [] if ssp_path is None else [str(ssp_path)]
+    return ["-m", "cosim_cli", "run", *ssp, "--no-plot", "--out", str(out), "--stop-time", repr(stop_time)]
+
+
 def process_seconds(ssp_path, repetitions: int, cpus: Sequence[int], stop_time: float) -> Dict[str, object]:
-    """Wall time of ``python -m cosim_cli run SSP --no-plot`` (CSV written) and of ``python -c pass``, medians."""
+    """Wall time of ``cosim run SSP --no-plot`` (CSV written), of ``cosim run --no-plot`` and of ``python -c pass``.
+
+    The three alternate within each repetition (see
+    :func:`~cosim_tools.bench_peers.paired_ratio`); ``cosim run --no-plot``
+    runs only where :func:`checkout_build` allows, or says why not
+    (``cosim_run_checkout``: ``{"skipped": why}``).
+    """
     from .bench_peers import summary
 
+    skipped = checkout_build(ssp_path)
     runs: Dict[str, list] = {"cosim_run_no_plot": [], "python_c_pass": []}
     with tempfile.TemporaryDirectory(prefix="cosim_bench_run_") as out:
-        commands = {"cosim_run_no_plot": [sys.executable, "-m", "cosim_cli", "run", str(ssp_path), "--no-plot",
-                                          "--out", out, "--stop-time", repr(stop_time)],
-                    "python_c_pass": [sys.executable, "-c", "pass"]}
+        commands = {"cosim_run_no_plot": _run_command(ssp_path, Path(out) / "ssp", stop_time),
+                    "python_c_pass": ["-c", "pass"]}
+        if skipped is None:
+            commands["cosim_run_checkout"] = _run_command(None, Path(out) / "checkout", stop_time)
+            runs["cosim_run_checkout"] = []
         for repetition in range(repetitions + 1):  # the first writes the bytecode and fills the caches
             for key, command in commands.items():
                 started = time.perf_counter()
-                subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=_environment(),
-                               preexec_fn=_pin(cpus), timeout=600)
+                subprocess.run([sys.executable, *command], check=True, stdout=subprocess.DEVNULL,
+                               env=_environment(), preexec_fn=_pin(cpus), timeout=600)
                 if repetition:
                     runs[key].append(time.perf_counter() - started)
-        rows = sum(1 for _ in open(Path(out) / "fine_pointing.csv")) - 1
+        rows = sum(1 for _ in open(Path(out) / "ssp" / "fine_pointing.csv")) - 1
     results = {key: summary(values) for key, values in runs.items()}
+    if skipped is not None:
+        results["cosim_run_checkout"] = {"skipped": skipped}
     results["csv_rows"] = rows
     return results
 
 
-def startup_costs(ssp_path, cpus: Sequence[int], stop_time: float) -> Dict[str, Dict[str, float]]:
-    """Seconds of each part of one ``cosim run --no-plot`` process, with warm caches and with none."""
+def median_run(runs: Sequence[Dict[str, float]]) -> Dict[str, float]:
+    """The run whose ``whole`` is the median (the lower of the two middle ones), its parts and :data:`INTERPRETER`.
+
+    One run's parts, not each part's median: the medians of parts need not
+    add up to the median of wholes; one run's add up to its whole exactly.
+    """
+    chosen = sorted(runs, key=lambda run: run["whole"])[(len(runs) - 1) // 2]
+    parts = {label: seconds for label, seconds in chosen.items() if label != "whole"}
+    return {**parts, INTERPRETER: chosen["whole"] - sum(parts.values())}
+
+
+def startup_costs(ssp_path, repetitions: int, cpus: Sequence[int], stop_time: float) -> Dict[str, Dict[str, float]]:
+    """Seconds of each part of one ``cosim run --no-plot`` process (see :func:`median_run`), by case.
+
+    ``usual``: ``cosim run SSP --no-plot`` with warm caches, ``repetitions``
+    times; ``first_run_on_the_machine``: the same with an empty cache, once
+    (the next one is not a first); ``readme_command``: ``cosim run --no-plot``
+    in this checkout, where :func:`checkout_build` allows, ``repetitions`` times.
+    """
+    cases = {"usual": (ssp_path, None, repetitions), "first_run_on_the_machine": (ssp_path, "empty_cache", 1)}
+    if checkout_build(ssp_path) is None:
+        cases["readme_command"] = (None, None, repetitions)
     costs = {}
     with tempfile.TemporaryDirectory(prefix="cosim_bench_startup_") as folder:
-        for label, cache in (("first_run_on_the_machine", Path(folder) / "empty_cache"), ("usual", None)):
-            report = Path(folder) / f"{label}.json"
-            subprocess.run([sys.executable, "-m", "cosim_tools.bench_startup", str(ssp_path), folder, str(report),
-                            repr(stop_time)], check=True, stdout=subprocess.DEVNULL, env=_environment(cache),
-                           preexec_fn=_pin(cpus), timeout=600)
-            costs[label] = json.loads(report.read_text())
+        for label, (ssp, cache, count) in cases.items():
+            runs = []
+            for repetition in range(count):
+                report, out = Path(folder) / f"{label}.json", Path(folder) / f"{label}-{repetition}"
+                environment = _environment(None if cache is None else Path(folder) / f"{cache}-{repetition}")
+                started = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "cosim_tools.bench_startup", str(report),
+                                *_run_command(ssp, out, stop_time)[2:]], check=True, stdout=subprocess.DEVNULL,
+                               env=environment, preexec_fn=_pin(cpus), timeout=600)
+                runs.append({**json.loads(report.read_text()), "whole": time.perf_counter() - started})
+            costs[label] = median_run(runs)
     return costs
 
 
@@ -85,13 +150,13 @@ def _timed(owner, name: str, spent: Dict[str, float], label) -> None:
     setattr(owner, name, wrapper)
 
 
-def _child(ssp_path: str, out: str, report: str, stop_time: str) -> None:
-    """The child: the imports and the run of ``cosim run --no-plot`` with each part timed, into ``report``.
+def _child(report: str, *command: str) -> None:
+    """The child: ``cosim run`` ``command`` with each part timed, the parts into ``report``.
 
-    It does what the command does (the run streamed to a CSV, the comparison
-    with the paper) through the layers a tool may import; the command line
-    module itself, the interpreter's start and its exit are the rest of the
-    whole process that :func:`process_seconds` times.
+    The imports of numpy, fmpy, the master and the metrics are timed first,
+    one after the other; then the command runs as the command line runs it,
+    and what its timed parts leave of it is the command line's own work and
+    the rest of the run.
     """
     spent: Dict[str, float] = {}
     clock = time.perf_counter()
@@ -103,8 +168,11 @@ def _child(ssp_path: str, out: str, report: str, stop_time: str) -> None:
         clock = time.perf_counter()
     from cosim import compiled, fmu_cache, fmu_loader, simulation, ssp, system
     from cosim.instance import Slave
+    from cosim_cli import main as cli
     from cosim_experiments import paper
 
+    _timed(cli, "built", spent, lambda *a: "check the build is current (the builder's import, the sources' key, "
+                                           "the files' SHA-256)")
     _timed(ssp, "load", spent, lambda *a: "extract the SSP, read the SSD")
     _timed(fmu_loader, "_check_archive", spent, lambda *a: "FMUs: validate, check binary and GUID")
     _timed(fmu_cache, "add", spent, lambda *a: "FMUs: extract and byte-compile into the cache")
@@ -117,12 +185,21 @@ def _child(ssp_path: str, out: str, report: str, stop_time: str) -> None:
                                                           if slave.name == "controller"
                                                           else "initialize the plant FMUs"))
     _timed(paper, "comparison", spent, lambda *a: "metrics and the comparison with the paper")
+    stepping = "stepping, rows recorded and streamed to the CSV"
+    run = simulation.simulate
+
+    def simulate(*args, **kwargs):
+        result = run(*args, **kwargs)
+        spent[stepping] = spent.get(stepping, 0.0) + result.step_time
+        return result
+
+    simulation.simulate = simulate
     started = time.perf_counter()
-    result = simulation.simulate(ssp_path, stop_time=float(stop_time), output=Path(out) / "fine_pointing.csv")
-    print(paper.comparison("fine_pointing", result.data, 0.5)[1])
+    status = cli.main(list(command))
     whole = time.perf_counter() - started
-    spent["stepping, rows recorded and streamed to the CSV"] = result.step_time
-    spent["the rest of the run (results, events, files)"] = whole - sum(
+    if status:
+        raise SystemExit(f"cosim {' '.join(command)}: exit status {status}")
+    spent["the command line and the rest of the run (its imports, results, events, files)"] = whole - sum(
         seconds for label, seconds in spent.items() if not label.startswith("import"))
     Path(report).write_text(json.dumps(spent, indent=1))
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 import csv
 import ctypes
 import tempfile
+import time
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
@@ -89,7 +90,8 @@ def _file_samples(folder: Path, component: str) -> Dict[str, list]:
     return {name: [row[name] for row in rows] for name in rows[0]}
 
 
-def run_libcosim(ssp_path, stop_time: Optional[float] = None, step_size: Optional[float] = None) -> np.ndarray:
+def run_libcosim(ssp_path, stop_time: Optional[float] = None, step_size: Optional[float] = None,
+                 parts: Optional[Dict[str, float]] = None) -> np.ndarray:
     """Run the SSP in libcosim and record every output at every communication point.
 
     Parameters
@@ -97,6 +99,10 @@ def run_libcosim(ssp_path, stop_time: Optional[float] = None, step_size: Optiona
     ssp_path : path of the ``.ssp``, loaded by libcosim as it is
     stop_time, step_size : default to the SSD's DefaultExperiment and its
         fixed-step annotation; the step is passed to libcosim in nanoseconds
+    parts : dict, optional
+        Filled with the seconds of ``load_init`` (from the call to the first
+        step) and ``step`` (libcosim's stepping of the whole run, its
+        observers recording); the rest of the call follows them.
 
     Returns
     -------
@@ -110,6 +116,7 @@ def run_libcosim(ssp_path, stop_time: Optional[float] = None, step_size: Optiona
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
+    started = time.perf_counter()
     structure = ssp.load(ssp_path)
     try:
         step = step_size if step_size is not None else structure.step_size
@@ -143,8 +150,11 @@ def run_libcosim(ssp_path, stop_time: Optional[float] = None, step_size: Optiona
                 if kind == "Real" and not series.start_time_series(
                         slaves[component], references[component][variable], CosimVariableType.REAL):
                     raise CosimError(f"libcosim: cannot observe {component}.{variable}")
+            stepping = time.perf_counter()
             if not execution.step(steps):
                 raise CosimError(f"libcosim: the run failed ({' '.join(get_last_error_message().split())})")
+            if parts is not None:
+                parts.update(load_init=stepping - started, step=time.perf_counter() - stepping)
             data = np.empty(steps + 1, dtype=[("time", np.float64)] + [(f"{c}.{v}", _DTYPE[k])
                                                                         for c, v, k in columns])
             data["time"] = (start_tick + np.arange(steps + 1)) * step  # as the master counts time

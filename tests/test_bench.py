@@ -1,8 +1,15 @@
-"""The benchmark runs in quick mode, and every peer either ran or says why not (its figures are never asserted)."""
+"""The benchmark runs in quick mode, every peer either ran or says why not (its figures are never asserted), and its
+pure functions (ratios, ranking, verdicts, tables) give known answers on made-up numbers."""
 import json
 
+import numpy as np
+import pytest
+
 from cosim_cli import main as cli
-from cosim_tools.bench_peers import PEERS
+from cosim_tools import bench_readme
+from cosim_tools.bench_peers import PARTS, PEERS, paired_ratio, same_trajectory
+from cosim_tools.bench_report import NOT_MEASURED, markdown, peer_ratio, ranked, targets, verdict
+from cosim_tools.bench_startup import INTERPRETER, median_run
 
 
 def test_quick_benchmark_runs_every_peer_or_says_why(ssp_path, tmp_path, capsys):
@@ -13,39 +20,185 @@ def test_quick_benchmark_runs_every_peer_or_says_why(ssp_path, tmp_path, capsys)
     table = (tmp_path / "bench.md").read_text()
     assert set(results["peers"]) == set(PEERS)
     for key, entry in results["peers"].items():
-        ran = entry.get("median", 0) > 0 and len(entry["runs"]) == 1
+        ran = entry.get("median", 0) > 0 and len(entry["runs"]) == entry["repetitions"] == 1
         reason = entry.get("skipped", "")
         assert ran != bool(reason), (key, entry)
-        assert f"| {PEERS[key]} | " + (f"did not run: {reason}" if reason else "") in table
-    # our master's parts: the stepping alone is a part of the whole
-    assert 0 < results["peers"]["master"]["step"] < results["peers"]["master"]["median"]
+        assert f"| {PEERS[key]} | " + (f"did not run: {reason}" if reason else "1 |") in table
+        if ran:  # every peer's parts: setup, stepping and what follows make up its whole
+            assert 0 < entry["step"] < entry["median"] and entry["load_init"] > 0, key
+            assert sum(entry[part] for part in PARTS) == pytest.approx(entry["median"]), key
+    for key in ("lean_floor", "master_multirate", "master_python_loop"):  # the same trajectory as ours
+        assert results["peers"][key]["trajectory"]["same"], key
     check = results["ecos_check"]
     assert "skipped" in check or (check["steps"] == 400 and not check["differing_steps_with_ecos_parameters"])
-    assert results["process"]["csv_rows"] == 1001
+    process = results["process"]
+    assert process["csv_rows"] == 1001
+    # the test's .ssp is not the checkout's build: the README's command is not run (nothing built into the checkout)
+    assert "is not the build that `cosim run` uses" in process["cosim_run_checkout"]["skipped"]
+    assert set(results["startup"]) == {"usual", "first_run_on_the_machine"}
     for costs in results["startup"].values():
         assert costs["stepping, rows recorded and streamed to the CSV"] > 0
+        assert costs[INTERPRETER] > 0  # the child's parts are inside its whole process
     assert "compile the stepping loop (once per machine)" in results["startup"]["first_run_on_the_machine"]
     assert set(results["throughput"]["by_workers"]) == {"1", "2"}
-    assert all(row["same_table"] for row in results["throughput"]["by_workers"].values())
+    assert all(row["same_table"] and row["command_runs_per_second"] > 0
+               for row in results["throughput"]["by_workers"].values())
     assert {"ours"} <= set(results["scaling"]["fit_by_loops"])
     assert {"set_real_8_ns", "get_real_8_ns", "do_step_ns"} <= set(results["boundary"]["ours"])
     assert results["soak"]["missed_samples"] == 0
-    assert "| target | measured | bound | met |" in table and "ratio to ours" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "| target | measured | bound | met |" in table and "| target | measured | bound | met |" in out
+    assert out.rstrip().endswith(f"cosim bench: wrote {tmp_path / 'bench.md'} and {tmp_path / 'bench.json'}")
 
 
 def test_paired_ratio_pairs_runs_of_the_same_repetition():
-    from cosim_tools.bench_peers import paired_ratio
-
     # a machine twice as slow in the second repetition slows both peers: the pairs still say 0.5
     assert paired_ratio([1.0, 2.0, 1.0], [2.0, 4.0, 2.0]) == 0.5
     # a peer that ran fewer repetitions pairs with the same first ones
     assert paired_ratio([1.0, 3.0, 9.0], [2.0, 3.0]) == 0.75
 
 
-def test_readme_performance_rows_are_the_committed_runs():
-    from cosim_tools import bench_readme
-    from cosim_tools.bench_report import targets
+def test_same_trajectory_is_bit_for_bit_at_every_point_given():
+    ours = np.array([1.0, 2.0, 3.0])
+    assert same_trajectory(ours.copy(), ours)["same"]
+    assert same_trajectory([np.nan, 2.0, 3.0], ours)["same"]  # a peer without the initial point
+    differs = same_trajectory([1.0, 2.0, 3.0 + 2 ** -51], ours)
+    assert not differs["same"] and differs["max_difference"] == 2 ** -51 and differs["ours_at_stop"] == 3.0
+    assert not same_trajectory([1.0, 2.0], ours)["same"]
 
+
+def _peer(runs, steps, **more):
+    return {"median": float(np.median(runs)), "min": min(runs), "max": max(runs), "runs": runs,
+            "repetitions": len(runs), "load_init": 0.01, "step": float(np.median(steps)), "terminate": 0.0,
+            "step_runs": steps, **more}
+
+
+SAME = {"trajectory": {"same": True, "at_stop": 1.0, "ours_at_stop": 1.0, "max_difference": 0.0}}
+DIFFERS = {"trajectory": {"same": False, "at_stop": 2.0, "ours_at_stop": 1.0, "max_difference": 1.0}}
+
+
+def _results():
+    """A made-up benchmark: every ratio below is known."""
+    peers = {"master": _peer([1.0, 2.0, 1.0], [0.8, 1.6, 0.8]),
+             "lean_floor": _peer([0.9, 1.6, 0.8], [0.8, 1.6, 0.4], **SAME),
+             "master_jacobi": _peer([1.0, 1.0, 1.0], [0.9, 0.9, 0.9]),
+             "ecos_one_core": _peer([2.0, 2.0, 4.0], [1.0, 1.8, 1.8]),
+             "libcosim": _peer([5.0], [4.0], **SAME),
+             "fmpy_simulate_ssp": _peer([3.0], [2.5], **DIFFERS),
+             "master_multirate": _peer([1.0], [0.8]),  # its trajectory not checked
+             "ecos_default": {"skipped": "ecospy is not installed (pip install ecospy)"}}
+    process = {"cosim_run_no_plot": {"median": 2.5, "min": 2.0, "max": 3.0, "runs": [2.0, 3.0]},
+               "cosim_run_checkout": {"median": 3.0, "min": 2.6, "max": 3.3, "runs": [2.6, 3.3]},
+               "python_c_pass": {"median": 0.04, "min": 0.04, "max": 0.04, "runs": [0.04, 0.04]}, "csv_rows": 11}
+    throughput = {"runs": 8, "stop_time": 200.0, "rounds": 3, "stepping_seconds": 0.1,
+                  "by_workers": {"1": {"runs_per_second": 9.0, "command_runs_per_second": 6.0, "stepping_seconds": 0.1,
+                                       "per_worker_over_stepping_rate": 0.9, "same_table": True},
+                                 "2": {"runs_per_second": 17.0, "command_runs_per_second": 10.0,
+                                       "stepping_seconds": 0.1, "per_worker_over_stepping_rate": 0.85,
+                                       "same_table": True}},
+                  "speedup": {"1": 1.0, "2": 1.9}}
+    return {"peers": peers, "process": process, "throughput": throughput, "stop_time": 500.0}
+
+
+def test_peer_ratio_pairs_the_runs_and_ranks_only_the_same_trajectory():
+    peers = _results()["peers"]
+    assert peer_ratio(peers, "master", "lean_floor") == pytest.approx(1.25)  # 1/0.9, 2/1.6, 1/0.8
+    assert peer_ratio(peers, "master", "lean_floor", "step_runs") == 1.0  # 1, 1, 2
+    assert peer_ratio(peers, "master_jacobi", "ecos_one_core") == 0.5
+    assert peer_ratio(peers, "master_jacobi", "ecos_one_core", "step_runs") == pytest.approx(0.5)  # .9, .5, .5
+    assert peer_ratio(peers, "master_jacobi", "libcosim") == 0.2
+    assert [ranked(peers, key) for key in ("master", "ecos_one_core", "libcosim", "fmpy_simulate_ssp",
+                                            "master_multirate", "ecos_default")] == [True, True, True, False, False,
+                                                                                     False]
+    assert peer_ratio(peers, "master", "fmpy_simulate_ssp") is None
+    assert peer_ratio(peers, "master", "ecos_default") is None
+
+
+def test_targets_of_made_up_numbers():
+    rows = {row["what"]: row for row in targets(_results())}
+    floor = rows["our Gauss-Seidel run / the lean floor's, whole run"]
+    assert floor["value"] == pytest.approx(1.25) and floor["met"] is False and floor["bound"] == "≤ 1.2"
+    assert rows["our Gauss-Seidel stepping / the lean floor's stepping"]["met"] is True
+    assert rows["our Jacobi run / Ecos's (Jacobi), one core, whole run"]["met"] is True
+    stepping = rows["our Jacobi stepping / Ecos's stepping, one core"]
+    assert stepping["bound"] is None and stepping["met"] is None and stepping["value"] == pytest.approx(0.5)
+    ssp = rows["our run / fmpy simulate_ssp's"]
+    assert ssp["value"] is None and ssp["note"] == "not ranked: its trajectory differs"
+    readme = rows["`cosim run --no-plot` in a checkout / `cosim run SSP --no-plot`, processes"]
+    assert readme["value"] == pytest.approx(1.2) and readme["met"] is True  # 2.6/2.0 and 3.3/3.0
+    assert rows["`cosim run SSP --no-plot` process / our in-process run"]["value"] == 2.5 / 1.0
+    assert rows["runs/s of 2 workers / of 1"]["value"] == 1.9
+
+
+def test_verdict_over_runs():
+    names = ["bench", "bench_repeat"]
+    assert verdict([True, True], names, "≤ 1") == "≤ 1: met"
+    assert verdict([False, False], names, "≤ 1") == "≤ 1: **not met**"
+    assert verdict([True, False], names, "≤ 1") == "≤ 1: met in `bench`"
+    assert verdict([None, True], names, "≤ 1") == "≤ 1: met in `bench_repeat`"
+    assert verdict([None, None], names, "≤ 1") == f"≤ 1: {NOT_MEASURED}"
+    assert verdict([None, None], names, None) == "no target"
+
+
+def test_the_peers_table_labels_what_is_not_ranked_and_what_is_computed():
+    results = _results()
+    results.update(machine={"cpu": "a CPU", "cores": 2, "memory_gib": 1.0, "system": "Linux", "python": "CPython",
+                            "compiled_loop": "yes", "load_average_at_start": [0, 0, 0],
+                            "load_average_at_end": [0, 0, 0]},
+                   step_size=0.05, cpu=0, ecos_check={"skipped": "no Ecos"},
+                   startup={"usual": {"import numpy": 0.05, "the run": 0.1, INTERPRETER: 0.02}},
+                   csv={"with": {"median": 0.2, "runs": [0.2]}, "without": {"median": 0.15, "runs": [0.15]}},
+                   scaling={"repetitions": 3, "seconds_by_duration": {"ours": {"1": 1.0, "2": 2.0}},
+                            "fit_by_duration": {"ours": {"fixed": 0.0, "slope": 1.0, "max_relative_residual": 0.0}},
+                            "seconds_by_loops": {"ours": {"1": 1.0}},
+                            "fit_by_loops": {"ours": {"fixed": 0.0, "slope": 1.0, "max_relative_residual": 0.0}}},
+                   accuracy={"step_size": 0.05, "reference_step": 0.005, "max_attitude_difference_arcsec": 0.5,
+                             "rms_attitude_difference_arcsec": 0.05},
+                   boundary={"calls": 1, "ours": {"error": ["none"]}, "pythonfmu": {"error": ["none"]}})
+    table = markdown(results)
+    lines = {line.split(" | ")[0][2:]: line for line in table.splitlines() if line.startswith("| ")}
+    assert "| 2.000 (2.000–4.000) | 0.010 | 1.800 | " in lines[PEERS["ecos_one_core"]]
+    assert lines[PEERS["ecos_one_core"]].endswith("| 2.00 | 2.00 | see the check below |")  # against our Jacobi
+    assert lines[PEERS["lean_floor"]].endswith("| 0.80 | 1.00 | ours bit for bit |")
+    assert "| not ranked | not ranked | **differs**: `vehicle.attitude` 2.0 rad at 500 s, ours 1.0 (at most 1 rad " \
+        "apart) |" in lines[PEERS["fmpy_simulate_ssp"]]
+    assert lines[PEERS["master_multirate"]].endswith("| not ranked | not ranked | not checked |")
+    assert lines["the whole process"] == "| the whole process | 170 |"  # the parts add up
+    assert "computed: speed-up at equal stepping speed" in table
+    assert "| 2 | 17.00 | 10.00 | 0.100 | 0.85 | 1.90 | yes | 1.89 |" in table  # 2 × 0.85 / 0.9, computed
+
+
+def test_a_benchmark_file_without_the_new_figures_says_not_measured_yet():
+    results = _results()
+    del results["peers"]["lean_floor"], results["process"]["cosim_run_checkout"]
+    table = "\n".join(bench_readme.rows([results]))
+    assert f"| {PEERS['lean_floor']} | {NOT_MEASURED} | |" in table
+    assert f"| our Gauss-Seidel run / the lean floor's, whole run | {NOT_MEASURED} | ≤ 1.2: {NOT_MEASURED} |" in table
+    assert "| 3.000 (3.00–3.00, runs: 1; not ranked: its trajectory differs) |" in table
+    assert "| 2.000 (2.00–4.00, runs: 3; 2.00× ours) |" in table  # Ecos against our Jacobi master
+
+
+def test_median_run_takes_one_run_so_that_its_parts_add_up():
+    runs = [{"a": 0.1, "b": 0.2, "whole": 0.5}, {"a": 0.3, "b": 0.1, "whole": 0.9}, {"a": 0.2, "b": 0.2, "whole": 0.6}]
+    assert median_run(runs) == {"a": 0.2, "b": 0.2, INTERPRETER: pytest.approx(0.2)}
+    assert median_run(runs[:2]) == {"a": 0.1, "b": 0.2, INTERPRETER: pytest.approx(0.2)}  # the lower middle
+
+
+def test_the_campaign_file_of_the_whole_command_is_the_campaign(tmp_path):
+    from dataclasses import replace
+
+    from cosim_campaign.spec import load_campaign
+    from cosim_tools.bench import THROUGHPUT_CAMPAIGN
+    from cosim_tools.bench_campaign import command_file
+
+    plan = replace(load_campaign(THROUGHPUT_CAMPAIGN), runs=4)
+    copy = load_campaign(command_file(plan, tmp_path / "lab.ssp", tmp_path))
+    assert copy.runs == 4 and copy.ssp_path == (tmp_path / "lab.ssp").resolve()
+    assert replace(copy, runs=plan.runs, ssp_path=None, source=plan.source, output=plan.output) == \
+        replace(plan, runs=plan.runs, ssp_path=None)
+
+
+def test_readme_performance_rows_are_the_committed_runs():
     assert bench_readme.update_readme(check=True), "run python -m cosim_tools.bench_readme"
     run = json.loads((bench_readme.ROOT / "bench" / bench_readme.RUNS[0]).read_text())
     table = "\n".join(bench_readme.rows([run]))
