@@ -26,7 +26,7 @@ from cosim_experiments.monolithic import laboratory_models, lean_attitude
 
 from .ecos_master import EcosChild
 
-__all__ = ["PARTS", "PEERS", "REFERENCE", "SLOW", "compare_peers", "ecos_trajectory_check", "paired_ratio", "pinned",
+__all__ = ["PARTS", "PEERS", "REFERENCE", "ROUND_OFF", "SLOW", "compare_peers", "ecos_trajectory_check", "paired_ratio", "pinned",
            "same_trajectory", "summary"]
 
 #: Peers in table order, with their labels.
@@ -173,16 +173,25 @@ def _why(error: BaseException) -> str:
     return f"{type(error).__name__}: {' '.join(str(error).split())[:200]}"
 
 
+#: Relative to the largest attitude, the difference a different clock's round-off makes (libcosim counts time in
+#: integer nanoseconds, tests/test_interop.py): a millionth of the coupling error between two algorithms.
+ROUND_OFF = 1e-9
+
+
 def same_trajectory(attitude, reference) -> Dict[str, object]:
-    """Whether a peer's attitude is ours bit for bit at every point it gives (NaN: a point it does not give)."""
+    """Whether a peer's attitude is ours at every point it gives (NaN: a point it does not give).
+
+    ``same``: bit for bit; ``round_off``: within :data:`ROUND_OFF` of the
+    largest attitude (the same algorithm on another clock); else it differs.
+    """
     attitude, reference = np.asarray(attitude, float), np.asarray(reference, float)
+    found = {"same": False, "round_off": False, "at_stop": float(attitude[-1]), "ours_at_stop": float(reference[-1])}
     if attitude.shape != reference.shape:
-        return {"same": False, "at_stop": float(attitude[-1]), "ours_at_stop": float(reference[-1]),
-                "why": f"{len(attitude)} points against our {len(reference)}"}
+        return {**found, "why": f"{len(attitude)} points against our {len(reference)}"}
     given = ~np.isnan(attitude)
-    same = bool(np.array_equal(attitude[given], reference[given]))
-    return {"same": same, "at_stop": float(attitude[-1]), "ours_at_stop": float(reference[-1]),
-            "max_difference": float(np.max(np.abs(attitude[given] - reference[given])))}
+    difference = float(np.max(np.abs(attitude[given] - reference[given])))
+    return {**found, "same": bool(np.array_equal(attitude[given], reference[given])),
+            "round_off": difference <= ROUND_OFF * float(np.max(np.abs(reference))), "max_difference": difference}
 
 
 def compare_peers(ssp_path, repetitions: int, stop_time: float, step_size: float, cpu: int,

@@ -21,13 +21,15 @@ def ranked(peers: dict, key: str) -> bool:
 
     Ours with each algorithm are the references; Ecos's trajectory is
     checked apart (``ecos_check``), the others' in the first round
-    (``trajectory``): a peer not checked (a file written before the check)
-    is not ranked either.
+    (``trajectory``, bit for bit or to a clock's round-off): a peer not
+    checked (a file written before the check) is not ranked either.
     """
     entry = peers.get(key, {})
     if "runs" not in entry:
         return False
-    return key == REFERENCE[key] or key.startswith("ecos") or entry.get("trajectory", {}).get("same", False)
+    trajectory = entry.get("trajectory", {})
+    return key == REFERENCE[key] or key.startswith("ecos") or trajectory.get("same", False) or \
+        trajectory.get("round_off", False)
 
 
 def peer_ratio(peers: dict, numerator: str, denominator: str, part: str = "runs") -> Optional[float]:
@@ -134,11 +136,14 @@ def _peers(results: dict) -> List[str]:
             compared = "**differs**" if "trajectory" in entry else "not checked"
             whole = stepping = "not ranked"
         else:
-            compared = "see the check below" if key.startswith("ecos") else "ours bit for bit"
+            trajectory = entry.get("trajectory", {})
+            compared = ("see the check below" if key.startswith("ecos") else "ours bit for bit"
+                        if trajectory.get("same") else
+                        f"ours to round-off (at most {trajectory['max_difference']:.3g} rad apart)")
             whole, stepping = (f"{value:.2f}" if value is not None else "" for value in (
                 peer_ratio(peers, key, reference), peer_ratio(peers, key, reference, "step_runs")))
         trajectory = entry.get("trajectory")
-        if trajectory is not None and not trajectory["same"]:
+        if trajectory is not None and not ranked(peers, key):
             compared += (f": `vehicle.attitude` {trajectory['at_stop']!r} rad at {results['stop_time']:g} s, "
                          f"ours {trajectory['ours_at_stop']!r}"
                          + (f" (at most {trajectory['max_difference']:.3g} rad apart)"

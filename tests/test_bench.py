@@ -62,9 +62,11 @@ def test_same_trajectory_is_bit_for_bit_at_every_point_given():
     ours = np.array([1.0, 2.0, 3.0])
     assert same_trajectory(ours.copy(), ours)["same"]
     assert same_trajectory([np.nan, 2.0, 3.0], ours)["same"]  # a peer without the initial point
-    differs = same_trajectory([1.0, 2.0, 3.0 + 2 ** -51], ours)
-    assert not differs["same"] and differs["max_difference"] == 2 ** -51 and differs["ours_at_stop"] == 3.0
-    assert not same_trajectory([1.0, 2.0], ours)["same"]
+    clock = same_trajectory([1.0, 2.0, 3.0 + 2 ** -51], ours)  # another clock's round-off: the same algorithm
+    assert not clock["same"] and clock["round_off"] and clock["max_difference"] == 2 ** -51
+    differs = same_trajectory([1.0, 2.0, 3.0 + 1e-6], ours)  # a coupling error's size
+    assert not differs["same"] and not differs["round_off"] and differs["ours_at_stop"] == 3.0
+    assert not same_trajectory([1.0, 2.0], ours)["round_off"]
 
 
 def _peer(runs, steps, **more):
@@ -73,8 +75,11 @@ def _peer(runs, steps, **more):
             "step_runs": steps, **more}
 
 
-SAME = {"trajectory": {"same": True, "at_stop": 1.0, "ours_at_stop": 1.0, "max_difference": 0.0}}
-DIFFERS = {"trajectory": {"same": False, "at_stop": 2.0, "ours_at_stop": 1.0, "max_difference": 1.0}}
+SAME = {"trajectory": {"same": True, "round_off": True, "at_stop": 1.0, "ours_at_stop": 1.0, "max_difference": 0.0}}
+CLOCK = {"trajectory": {"same": False, "round_off": True, "at_stop": 1.0, "ours_at_stop": 1.0,
+                        "max_difference": 1e-18}}
+DIFFERS = {"trajectory": {"same": False, "round_off": False, "at_stop": 2.0, "ours_at_stop": 1.0,
+                          "max_difference": 1.0}}
 
 
 def _results():
@@ -83,7 +88,7 @@ def _results():
              "lean_floor": _peer([0.9, 1.6, 0.8], [0.8, 1.6, 0.4], **SAME),
              "master_jacobi": _peer([1.0, 1.0, 1.0], [0.9, 0.9, 0.9]),
              "ecos_one_core": _peer([2.0, 2.0, 4.0], [1.0, 1.8, 1.8]),
-             "libcosim": _peer([5.0], [4.0], **SAME),
+             "libcosim": _peer([5.0], [4.0], **CLOCK),
              "fmpy_simulate_ssp": _peer([3.0], [2.5], **DIFFERS),
              "master_multirate": _peer([1.0], [0.8]),  # its trajectory not checked
              "ecos_default": {"skipped": "ecospy is not installed (pip install ecospy)"}}
@@ -163,6 +168,7 @@ def test_the_peers_table_labels_what_is_not_ranked_and_what_is_computed():
     assert "| not ranked | not ranked | **differs**: `vehicle.attitude` 2.0 rad at 500 s, ours 1.0 (at most 1 rad " \
         "apart) |" in lines[PEERS["fmpy_simulate_ssp"]]
     assert lines[PEERS["master_multirate"]].endswith("| not ranked | not ranked | not checked |")
+    assert lines[PEERS["libcosim"]].endswith("| 5.00 | 4.44 | ours to round-off (at most 1e-18 rad apart) |")
     assert lines["the whole process"] == "| the whole process | 170 |"  # the parts add up
     assert "computed: speed-up at equal stepping speed" in table
     assert "| 2 | 17.00 | 10.00 | 0.100 | 0.85 | 1.90 | yes | 1.89 |" in table  # 2 × 0.85 / 0.9, computed
