@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import runpy
 import subprocess
 import sys
 import tempfile
@@ -24,8 +25,10 @@ import time
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 
-__all__ = ["INTERPRETER", "checkout_build", "process_seconds", "startup_costs"]
+__all__ = ["BUILD_CHECK", "INTERPRETER", "checkout_build", "median_run", "process_seconds", "startup_costs"]
 
+#: The part of ``cosim run`` without an ``.ssp`` that finds its build current.
+BUILD_CHECK = "check the build is current (the sources' key, the files' SHA-256)"
 #: The part of a child's whole process that is neither an import it times nor the command: Python's own.
 INTERPRETER = "the interpreter's start and exit (the whole process less the above)"
 
@@ -168,11 +171,14 @@ def _child(report: str, *command: str) -> None:
         clock = time.perf_counter()
     from cosim import compiled, fmu_cache, fmu_loader, simulation, ssp, system
     from cosim.instance import Slave
-    from cosim_cli import main as cli
     from cosim_experiments import paper
 
-    _timed(cli, "built", spent, lambda *a: "check the build is current (the builder's import, the sources' key, "
-                                           "the files' SHA-256)")
+    if command[1].startswith("--"):  # no .ssp: the command imports the builder and checks the build first
+        clock = time.perf_counter()
+        import cosim_build
+
+        spent["import the builder (cosim_build)"] = time.perf_counter() - clock
+        _timed(cosim_build, "build_all", spent, lambda *a, **k: BUILD_CHECK)
     _timed(ssp, "load", spent, lambda *a: "extract the SSP, read the SSD")
     _timed(fmu_loader, "_check_archive", spent, lambda *a: "FMUs: validate, check binary and GUID")
     _timed(fmu_cache, "add", spent, lambda *a: "FMUs: extract and byte-compile into the cache")
@@ -194,8 +200,13 @@ def _child(report: str, *command: str) -> None:
         return result
 
     simulation.simulate = simulate
+    sys.argv = ["cosim", *command]
     started = time.perf_counter()
-    status = cli.main(list(command))
+    try:  # the command as ``python -m cosim_cli`` runs it (the tools sit below the command line: no import of it)
+        runpy.run_module("cosim_cli", run_name="__main__", alter_sys=True)
+        status = 0
+    except SystemExit as exit:
+        status = exit.code
     whole = time.perf_counter() - started
     if status:
         raise SystemExit(f"cosim {' '.join(command)}: exit status {status}")
