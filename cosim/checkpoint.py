@@ -28,7 +28,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .errors import CosimError, quoted
+from .errors import CosimError, CosimOSError, quoted
 
 __all__ = ["CONFIGURATION", "Checkpoint", "FORMAT", "check_configuration", "file_digest", "load", "save"]
 
@@ -93,8 +93,8 @@ def save(path, checkpoint: Checkpoint) -> Path:
         with open(temporary, "wb") as stream:
             np.savez(stream, **arrays)
         temporary.replace(path)
-    except OSError as error:
-        raise CosimError(f"{path}: cannot write the checkpoint ({error.strerror or error})") from None
+    except OSError as error:  # the environment's (a full disk): its errno and the checkpoint's path, exit status 1
+        raise CosimOSError(error.errno, error.strerror or str(error), path, "cannot write the checkpoint") from None
     finally:  # also after an interruption: no temporary file is left behind
         temporary.unlink(missing_ok=True)
     return path

@@ -46,8 +46,12 @@ def check_folder(path, what: str) -> Path:
 
 
 def check_file(path, what: str) -> Path:
-    """Refuse a file to write that is a folder (or not a regular file), or whose folder :func:`check_folder` refuses."""
+    """Refuse a file to write that is a symbolic link, a folder (or not a regular file), or whose folder
+    :func:`check_folder` refuses."""
     path = Path(path)
+    if path.is_symlink():  # writing through it would change whatever file it points at
+        raise CosimError(f"{what} {path}: a symbolic link; cosim writes its own files, never through a link "
+                         "(remove it or choose another folder)")
     if path.is_dir():
         raise CosimError(f"{what} {path}: a folder, not a file")
     if path.exists() and not path.is_file():
@@ -117,6 +121,9 @@ def hold(folder, what: str = "--out") -> Iterator[Path]:
             _held[key][0] -= 1
         return
     lock = folder / LOCK
+    if lock.is_symlink():
+        raise CosimError(f"{what} {folder}: its {LOCK} is a symbolic link; cosim writes its own files, never "
+                         "through a link (remove it)")
     while True:
         stream = open(lock, "a+", encoding="utf-8", errors="backslashreplace")  # argv may not be UTF-8
         try:

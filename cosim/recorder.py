@@ -9,6 +9,9 @@ step on disk.
 """
 from __future__ import annotations
 
+import csv
+import io
+
 from pathlib import Path
 from typing import List, Optional, Sequence
 
@@ -155,7 +158,7 @@ class Recorder(Observer):
         path.parent.mkdir(parents=True, exist_ok=True)
         self._stream_path = path
         self._stream = open(partial_path(path), "w", buffering=1, encoding="utf-8", newline="\n")
-        self._stream.write(",".join(self.column_names) + "\n")
+        self._stream.write(_header_line(self.column_names))
         for row in range(self._rows):
             self._write_row(row)
         return partial_path(path)
@@ -247,5 +250,16 @@ def read_csv(path) -> np.ndarray:
     if not text.endswith("\n"):
         text = text[:text.rfind("\n") + 1]
     lines = text.splitlines()
-    data = np.genfromtxt(lines, delimiter=",", names=True, deletechars="", dtype=None, encoding="utf-8")
-    return np.atleast_1d(data)
+    names = next(csv.reader(lines[:1]))
+    # the header as RFC 4180 quotes it; genfromtxt would rewrite names (blanks to '_'), so it reads placeholders
+    lines[0] = ",".join(f"c{index}" for index in range(len(names)))
+    data = np.atleast_1d(np.genfromtxt(lines, delimiter=",", names=True, dtype=None, encoding="utf-8"))
+    data.dtype.names = names
+    return data
+
+
+def _header_line(names: Sequence[str]) -> str:
+    """The CSV header as RFC 4180 writes it: a name holding a comma or a quote is quoted, so any name reads back."""
+    line = io.StringIO()
+    csv.writer(line, lineterminator="\n").writerow(names)
+    return line.getvalue()

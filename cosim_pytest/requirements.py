@@ -26,22 +26,47 @@ class RequirementError(AssertionError):
     """A requirement on a run that the run does not meet."""
 
 
-def _data(result):
-    return getattr(result, "data", result)
+def _data(result) -> np.ndarray:
+    """The structured array of a :class:`cosim.Result` or the array itself (whose own ``.data`` is a buffer)."""
+    data = result if isinstance(result, np.ndarray) else getattr(result, "data", None)
+    if not isinstance(data, np.ndarray) or data.dtype.names is None or "time" not in data.dtype.names:
+        raise TypeError(f"a requirement takes a cosim.Result or its structured data array, got "
+                        f"{type(result).__name__}")
+    return data
+
+
+def _number(name: str, value) -> float:
+    """A limit, band or time: a real number, not a bool, not NaN (a NaN bound would pass every comparison)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if math.isnan(value):
+        raise RequirementError(f"{name} is NaN: no requirement can be checked against it")
+    return float(value)
 
 
 def _window(result, column: str, start: float, stop: Optional[float], unit: Optional[str]):
+    """The column's values over ``[start, stop]``, in ``unit``; a window the run does not cover, an empty
+    window or NaN data fail the requirement instead of passing it."""
     data = _data(result)
     if column not in data.dtype.names:
         raise RequirementError(f"the run has no column '{column}'")
     if unit not in SCALES:
         raise ValueError(f"unit {unit!r}: choose from {', '.join(repr(u) for u in SCALES)}")
     time = data["time"]
-    stop = float(time[-1]) if stop is None else stop
-    if stop > time[-1] + 1e-9:
-        raise RequirementError(f"{column} over {start:g}-{stop:g} s: the run ends at {time[-1]:g} s")
+    start = _number("start", start)
+    stop = float(time[-1]) if stop is None else _number("stop", stop)
+    if len(time) == 0:
+        raise RequirementError(f"{column}: the run recorded no point")
+    if stop > time[-1] + 1e-9 or start < time[0] - 1e-9 or stop < start:
+        raise RequirementError(f"{column} over {start:g}-{stop:g} s: the run covers {time[0]:g}-{time[-1]:g} s")
     inside = (time >= start - 1e-9) & (time <= stop + 1e-9)
-    return np.asarray(data[column][inside], dtype=float) * SCALES[unit], stop
+    values = np.asarray(data[column][inside], dtype=float) * SCALES[unit]
+    if len(values) == 0:
+        raise RequirementError(f"{column} over {start:g}-{stop:g} s: no recorded point in the window")
+    if np.isnan(values).any():
+        first = float(time[inside][np.isnan(values)][0])
+        raise RequirementError(f"{column} over {start:g}-{stop:g} s is NaN at t = {first:g} s")
+    return values, stop
 
 
 def _unit(unit: Optional[str]) -> str:
@@ -65,6 +90,7 @@ def assert_rms_below(result, column: str, limit: float, start: float = 0.0, stop
     --------
     >>> assert_rms_below(result, "vehicle.attitude", 2.0, start=100.0, unit="arcsec")  # doctest: +SKIP
     """
+    limit = _number("limit", limit)
     return _require(result, column, start, stop, unit, lambda x: np.sqrt(np.mean(x ** 2)), "rms",
                     lambda value: value < limit, f"below {limit:g}")
 
@@ -72,6 +98,7 @@ def assert_rms_below(result, column: str, limit: float, start: float = 0.0, stop
 def assert_bias_below(result, column: str, limit: float, start: float = 0.0, stop: Optional[float] = None,
                       unit: Optional[str] = None) -> float:
     """Require ``|mean(x)| < limit`` over the window; return the mean."""
+    limit = _number("limit", limit)
     return _require(result, column, start, stop, unit, np.mean, "mean", lambda value: abs(value) < limit,
                     f"within ±{limit:g}")
 
@@ -79,6 +106,7 @@ def assert_bias_below(result, column: str, limit: float, start: float = 0.0, sto
 def assert_below(result, column: str, limit: float, start: float = 0.0, stop: Optional[float] = None,
                  unit: Optional[str] = None) -> float:
     """Require ``max |x| < limit`` over the window; return the largest magnitude."""
+    limit = _number("limit", limit)
     values, stop = _window(result, column, start, stop, unit)
     largest = float(np.max(np.abs(values)))
     if not largest < limit:
@@ -94,7 +122,8 @@ def assert_settles(result, column: str, band: float, within: float, unit: Option
     The settling time is the first time after which ``|x|`` stays inside the band.
     """
     data = _data(result)
-    values, _ = _window(result, column, 0.0, None, unit)
+    band, within = _number("band", band), _number("within", within)
+    values, _ = _window(result, column, float(data["time"][0]) if len(data) else 0.0, None, unit)
     outside = np.nonzero(np.abs(values) > band)[0]
     time = data["time"]
     settled = 0.0 if len(outside) == 0 else (float(time[outside[-1] + 1]) if outside[-1] + 1 < len(time)
