@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Optional, Tuple
 
 from .scratch import partial_folder, release
-from .ssp import extract_archive
+from .archive import extract_archive
 
 __all__ = ["add", "cache_root", "cached"]
 

@@ -11,10 +11,12 @@ from typing import Dict, Optional
 
 from fmpy import platform, read_model_description, sharedLibraryExtension
 
-from . import fmu_cache, ssp
+from . import fmu_cache, limits
+from .archive import archive_errors, check_archive, extract_archive, open_archive
 from .checkpoint import file_digest
 from .content_guid import archive_guid, is_content_guid_tool
 from .errors import CosimError
+from .safe_xml import parse_xml_bytes
 from .scratch import process_folder
 
 __all__ = ["load_fmu"]
@@ -28,12 +30,12 @@ def _check_archive(fmu_path: Path, allowance: int) -> tuple:
     a hash of the archive's contents, so a binary or script swapped after the
     build, or an edited modelDescription, no longer matches.
     """
-    with ssp.open_archive(fmu_path) as archive, ssp.archive_errors(fmu_path):
-        unpacked = ssp.check_archive(archive, fmu_path, allowance)
+    with open_archive(fmu_path) as archive, archive_errors(fmu_path):
+        unpacked = check_archive(archive, fmu_path, allowance)
         names = set(archive.namelist())
         if "modelDescription.xml" not in names:
             raise CosimError(f"{fmu_path.name}: no modelDescription.xml in the FMU")
-        ssp.parse_xml_bytes(archive.read("modelDescription.xml"), f"{fmu_path.name}: modelDescription.xml")
+        parse_xml_bytes(archive.read("modelDescription.xml"), f"{fmu_path.name}: modelDescription.xml")
         try:
             description = read_model_description(str(fmu_path), validate=True)
         except Exception as error:
@@ -66,7 +68,7 @@ def load_fmu(fmu_path: Path, allowance: Optional[int] = None) -> tuple:
     being named by the archive's hash), or where that cannot be written in
     this process's temporary folder (:mod:`cosim.scratch`).
     """
-    allowance = ssp.MAX_UNPACKED_BYTES if allowance is None else allowance
+    allowance = limits.MAX_UNPACKED_BYTES if allowance is None else allowance
     digest = file_digest(fmu_path)
     if digest not in _LOADED:
         known = fmu_cache.cached(digest)
@@ -77,9 +79,9 @@ def load_fmu(fmu_path: Path, allowance: Optional[int] = None) -> tuple:
             description, unpacked = _check_archive(fmu_path, allowance)
             folder = fmu_cache.add(fmu_path, digest, unpacked, allowance) or process_folder() / "fmu" / digest[:16]
             if not (folder / "modelDescription.xml").exists():
-                ssp.extract_archive(fmu_path, folder, allowance)
+                extract_archive(fmu_path, folder, allowance)
         _LOADED[digest] = (description, str(folder), unpacked)
     if _LOADED[digest][2] > allowance:
         raise CosimError(f"{fmu_path.name}: unpacks to {_LOADED[digest][2]} bytes, more than the "
-                         f"{ssp.MAX_UNPACKED_BYTES} bytes an SSP and its FMUs may take together; refused")
+                         f"{limits.MAX_UNPACKED_BYTES} bytes an SSP and its FMUs may take together; refused")
     return _LOADED[digest]

@@ -9,22 +9,17 @@ inflates far beyond its own size.
 from __future__ import annotations
 
 import difflib
-import errno
 import math
-import os
 import re
 import tempfile
-import zipfile
-import zlib
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Dict, Iterator, List, NamedTuple, Optional, Tuple
+from typing import Dict, List, NamedTuple, Optional, Tuple
 from xml.etree import ElementTree as ET
-from xml.parsers import expat
 
-from .errors import CosimError, CosimOSError, quoted
-from .limits import MAX_INFLATION, MAX_UNPACKED_BYTES, MAX_XML_BYTES, MAX_XML_DEPTH, MAX_XML_NODES
+from .archive import extract_archive
+from .errors import CosimError, quoted
+from .safe_xml import parse_xml
 from .scratch import process_folder
 
 NS = {
@@ -111,34 +106,6 @@ class SystemStructure:
             self._temporary = None
 
 
-class _Refused(Exception):
-    """The screen stopped the parse: the reason, for the one-line message."""
-
-
-def _refuse_doctype(*_):
-    raise _Refused("XML with a DOCTYPE or entities is refused")
-
-
-class _Screen:
-    """Counts nodes (elements and attributes) and depth as expat reads them, and stops at the first limit passed."""
-
-    def __init__(self):
-        self.nodes = 0
-        self.depth = 0
-
-    def start(self, _name, attributes):
-        self.nodes += 1 + len(attributes)
-        self.depth += 1
-        if self.nodes > MAX_XML_NODES:
-            raise _Refused(f"more than {MAX_XML_NODES} XML elements and attributes (cosim.limits.MAX_XML_NODES); "
-                           "refused")
-        if self.depth > MAX_XML_DEPTH:
-            raise _Refused(f"XML nested more than {MAX_XML_DEPTH} deep (cosim.limits.MAX_XML_DEPTH); refused")
-
-    def end(self, *_):
-        self.depth -= 1
-
-
 def suggest(name: str, known) -> str:
     """`` (did you mean 'a', 'b'?)`` for the valid names closest to a misspelt one, else the valid ones."""
     known = sorted(known)
@@ -148,52 +115,6 @@ def suggest(name: str, known) -> str:
     if not known:
         return " (there are none)"
     return f" (known: {', '.join(known[:12])}{', ...' if len(known) > 12 else ''})"
-
-
-def parse_xml(path: Path) -> ET.Element:
-    """Parse an XML file within the limits of :func:`parse_xml_bytes`; its size is checked before it is read."""
-    try:
-        size = path.stat().st_size
-    except OSError as error:
-        raise CosimError(f"{path.name}: cannot be read ({error.strerror or error})") from None
-    if size > MAX_XML_BYTES:
-        raise CosimError(f"{path.name}: {size} bytes of XML, more than {MAX_XML_BYTES} "
-                         "(cosim.limits.MAX_XML_BYTES); refused")
-    return parse_xml_bytes(path.read_bytes(), path.name)
-
-
-def parse_xml_bytes(data: bytes, name: str) -> ET.Element:
-    """Parse XML named ``name`` in messages, refusing DTDs and documents past the limits of :mod:`cosim.limits`.
-
-    Every XML document of an archive (SSD, ``.ssv``, modelDescription) comes
-    through here. A screening pass in expat runs first, before any entity could
-    be expanded and before any element is built, so it holds whatever the
-    document's encoding (a byte search would miss a UTF-16 DOCTYPE) and an
-    element bomb costs its counting, not its tree: the tree is built only for a
-    document of at most ``MAX_XML_BYTES`` bytes and ``MAX_XML_NODES`` elements
-    and attributes, nested at most ``MAX_XML_DEPTH`` deep.
-    """
-    if len(data) > MAX_XML_BYTES:
-        raise CosimError(f"{name}: {len(data)} bytes of XML, more than {MAX_XML_BYTES} "
-                         "(cosim.limits.MAX_XML_BYTES); refused")
-    screen = expat.ParserCreate()
-    counter = _Screen()
-    screen.StartDoctypeDeclHandler = screen.EntityDeclHandler = _refuse_doctype
-    screen.ExternalEntityRefHandler = _refuse_doctype
-    screen.StartElementHandler = counter.start
-    screen.EndElementHandler = counter.end
-    try:
-        screen.Parse(data, True)
-        return ET.fromstring(data)
-    except _Refused as reason:
-        raise CosimError(f"{name}: {reason}") from None
-    except (expat.ExpatError, ET.ParseError, ValueError, LookupError) as error:
-        raise CosimError(f"{name}: not well-formed XML ({_first_line(error)})") from None
-
-
-def _first_line(error: Exception) -> str:
-    lines = str(error).strip().splitlines()
-    return lines[0] if lines else type(error).__name__
 
 
 def _tag(prefix: str, name: str) -> str:
@@ -372,83 +293,6 @@ def convert(text: str, kind: str, what: str):
             return False
         raise CosimError(f"{what}: {text!r} is not a Boolean (true/false)")
     return text
-
-
-def check_archive(archive: zipfile.ZipFile, archive_path: Path, allowance: Optional[int] = None) -> int:
-    """Refuse, before any member is read, an archive that inflates too far or has members outside its folder.
-
-    The sizes are the central directory's; zipfile never inflates a member
-    beyond its stated size (a lie is a CRC error), so they bound what reading
-    can cost.  Returns the unpacked size, which the caller counts against the
-    ``allowance`` left for the archive and everything nested in it.
-    """
-    members = archive.infolist()
-    unpacked = sum(member.file_size for member in members)
-    if unpacked > (MAX_UNPACKED_BYTES if allowance is None else allowance) or unpacked > MAX_INFLATION * max(archive_path.stat().st_size, 1):
-        raise CosimError(f"{archive_path.name}: unpacks to {unpacked} bytes, far more than the archive; refused")
-    for member in members:
-        name = PurePosixPath(member.filename)
-        if not name.parts or name.is_absolute() or ".." in name.parts or "\\" in member.filename \
-                or ":" in name.parts[0]:
-            raise CosimError(f"{archive_path.name}: member {quoted(member.filename)} would be extracted outside the archive folder")
-    return unpacked
-
-
-# what zipfile raises for unsupported compression or versions, encryption, truncated or corrupt members
-_READ_ERRORS = (zipfile.BadZipFile, NotImplementedError, RuntimeError, EOFError, OSError, ValueError, zlib.error)
-
-
-def open_archive(path: Path) -> zipfile.ZipFile:
-    """Open a zip (an SSP or an FMU); a file that is not one is a :class:`CosimError`."""
-    try:
-        return zipfile.ZipFile(path)
-    except zipfile.BadZipFile as error:
-        if not zipfile.is_zipfile(path):
-            raise CosimError(f"{path.name}: not a zip archive") from None
-        raise CosimError(f"{path.name}: unreadable archive ({_first_line(error)})") from None  # a bad directory
-    except _READ_ERRORS as error:
-        raise CosimError(f"{path.name}: unreadable archive ({_first_line(error)})") from None
-
-
-@contextmanager
-def archive_errors(path: Path) -> Iterator[None]:
-    """Turn what reading a zip's members raises into a :class:`CosimError` naming ``path``."""
-    try:
-        yield
-    except CosimError:  # a CosimOSError of the destination is an OSError, not the archive's
-        raise
-    except _READ_ERRORS as error:
-        raise CosimError(f"{path.name}: unreadable archive ({_first_line(error)})") from None
-
-
-#: What writing into a folder raises when the folder's file system, not the archive read, fails.
-_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
-
-
-def _destination_error(error: OSError, folder: Path) -> CosimOSError:
-    """The failure of the folder extracted into, named as ``$TMPDIR`` when it lies there, not as the archive."""
-    root = Path(tempfile.gettempdir())
-    if Path(folder).resolve().is_relative_to(root.resolve()):
-        return CosimOSError(error.errno, error.strerror, root, "$TMPDIR")
-    return CosimOSError(error.errno, error.strerror, folder, "extracting into")
-
-
-def extract_archive(path: Path, folder: Path, allowance: Optional[int] = None) -> int:
-    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input; its unpacked size.
-
-    A member that cannot be written (a full or read-only ``$TMPDIR``) is a
-    :class:`CosimOSError` naming the folder, not the archive.
-    """
-    with open_archive(path) as archive, archive_errors(path):
-        unpacked = check_archive(archive, path, allowance)
-        try:
-            archive.extractall(folder)
-        except OSError as error:
-            named = os.fsdecode(error.filename) if error.filename is not None else None
-            if error.errno in _WRITE_ERRNOS or named is not None and Path(named).is_relative_to(folder):
-                raise _destination_error(error, folder) from error
-            raise
-    return unpacked
 
 
 def load(path) -> SystemStructure:

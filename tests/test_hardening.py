@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import cosim_campaign as campaign
-from cosim import checkpoint, interruption, outputs, scratch, ssp
+from cosim import checkpoint, interruption, limits, outputs, scratch, ssp
 from cosim.errors import CosimError, CosimWarning, Interrupted
 from cosim.instance import LogRecord
 from cosim.recorder import partial_path
@@ -226,7 +226,7 @@ def test_a_nested_fmu_bomb_is_refused_before_any_member_is_read(ssp_path, here, 
 
     path = _ssp_with(ssp_path, here, fmus={"Autocollimator": bomb})
     assert path.stat().st_size < 2 * 1024 * 1024
-    monkeypatch.setattr(ssp, "MAX_UNPACKED_BYTES", 24 * 1024 * 1024)  # the limit scaled down with the bomb
+    monkeypatch.setattr(limits, "MAX_UNPACKED_BYTES", 24 * 1024 * 1024)  # the limit scaled down with the bomb
     opened = []
     original = zipfile.ZipFile.open
     monkeypatch.setattr(zipfile.ZipFile, "open", lambda self, name, *a, **k: opened.append(

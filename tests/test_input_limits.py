@@ -14,7 +14,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from cosim import checkpoint, limits, ssp
+from cosim import checkpoint, limits, safe_xml, ssp
 from cosim.errors import CosimError
 from test_reliability import _fmu_with, _replace, _ssp_with
 
@@ -165,8 +165,8 @@ def test_a_checkpoint_as_saved_passes_the_member_check(tmp_path):
 def test_the_screen_counts_without_building_a_tree():
     # the counting pass refuses an element bomb before ElementTree allocates a node for it
     with pytest.raises(CosimError, match=r"^bomb.xml: more than 1000000 XML elements and attributes"):
-        ssp.parse_xml_bytes(_elements(limits.MAX_XML_NODES + 10).encode(), "bomb.xml")
-    assert ssp.parse_xml_bytes(_elements(10).encode(), "small.xml").tag == "x"
+        safe_xml.parse_xml_bytes(_elements(limits.MAX_XML_NODES + 10).encode(), "bomb.xml")
+    assert safe_xml.parse_xml_bytes(_elements(10).encode(), "small.xml").tag == "x"
 
 
 @pytest.mark.parametrize("content, message", [

@@ -1,0 +1,95 @@
+"""Open and extract untrusted zip archives (an SSP or an FMU): inflation and member paths checked before any member is read."""
+from __future__ import annotations
+
+import errno
+import os
+import tempfile
+import zipfile
+import zlib
+from contextlib import contextmanager
+from pathlib import Path, PurePosixPath
+from typing import Iterator, Optional
+
+from . import limits
+from .errors import CosimError, CosimOSError, quoted
+from .safe_xml import first_line
+
+__all__ = ["check_archive", "open_archive", "archive_errors", "extract_archive"]
+
+
+def check_archive(archive: zipfile.ZipFile, archive_path: Path, allowance: Optional[int] = None) -> int:
+    """Refuse, before any member is read, an archive that inflates too far or has members outside its folder.
+
+    The sizes are the central directory's; zipfile never inflates a member
+    beyond its stated size (a lie is a CRC error), so they bound what reading
+    can cost.  Returns the unpacked size, which the caller counts against the
+    ``allowance`` left for the archive and everything nested in it.
+    """
+    members = archive.infolist()
+    unpacked = sum(member.file_size for member in members)
+    if unpacked > (limits.MAX_UNPACKED_BYTES if allowance is None else allowance) or unpacked > limits.MAX_INFLATION * max(archive_path.stat().st_size, 1):
+        raise CosimError(f"{archive_path.name}: unpacks to {unpacked} bytes, far more than the archive; refused")
+    for member in members:
+        name = PurePosixPath(member.filename)
+        if not name.parts or name.is_absolute() or ".." in name.parts or "\\" in member.filename \
+                or ":" in name.parts[0]:
+            raise CosimError(f"{archive_path.name}: member {quoted(member.filename)} would be extracted outside the archive folder")
+    return unpacked
+
+
+# what zipfile raises for unsupported compression or versions, encryption, truncated or corrupt members
+_READ_ERRORS = (zipfile.BadZipFile, NotImplementedError, RuntimeError, EOFError, OSError, ValueError, zlib.error)
+
+
+def open_archive(path: Path) -> zipfile.ZipFile:
+    """Open a zip (an SSP or an FMU); a file that is not one is a :class:`CosimError`."""
+    try:
+        return zipfile.ZipFile(path)
+    except zipfile.BadZipFile as error:
+        if not zipfile.is_zipfile(path):
+            raise CosimError(f"{path.name}: not a zip archive") from None
+        raise CosimError(f"{path.name}: unreadable archive ({first_line(error)})") from None  # a bad directory
+    except _READ_ERRORS as error:
+        raise CosimError(f"{path.name}: unreadable archive ({first_line(error)})") from None
+
+
+@contextmanager
+def archive_errors(path: Path) -> Iterator[None]:
+    """Turn what reading a zip's members raises into a :class:`CosimError` naming ``path``."""
+    try:
+        yield
+    except CosimError:  # a CosimOSError of the destination is an OSError, not the archive's
+        raise
+    except _READ_ERRORS as error:
+        raise CosimError(f"{path.name}: unreadable archive ({first_line(error)})") from None
+
+
+#: What writing into a folder raises when the folder's file system, not the archive read, fails.
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
+
+
+def _destination_error(error: OSError, folder: Path) -> CosimOSError:
+    """The failure of the folder extracted into, named as ``$TMPDIR`` when it lies there, not as the archive."""
+    root = Path(tempfile.gettempdir())
+    if Path(folder).resolve().is_relative_to(root.resolve()):
+        return CosimOSError(error.errno, error.strerror, root, "$TMPDIR")
+    return CosimOSError(error.errno, error.strerror, folder, "extracting into")
+
+
+def extract_archive(path: Path, folder: Path, allowance: Optional[int] = None) -> int:
+    """Extract a zip (an SSP or an FMU) into ``folder`` with the checks of untrusted input; its unpacked size.
+
+    A member that cannot be written (a full or read-only ``$TMPDIR``) is a
+    :class:`CosimOSError` naming the folder, not the archive.
+    """
+    with open_archive(path) as archive, archive_errors(path):
+        unpacked = check_archive(archive, path, allowance)
+        try:
+            archive.extractall(folder)
+        except OSError as error:
+            named = os.fsdecode(error.filename) if error.filename is not None else None
+            if error.errno in _WRITE_ERRNOS or named is not None and Path(named).is_relative_to(folder):
+                raise _destination_error(error, folder) from error
+            raise
+    return unpacked
+
