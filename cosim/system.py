@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from . import ssp
+from . import limits, ssp
 from .errors import CosimError, CosimWarning, quoted
 from .fmu_loader import load_fmu
 from .instance import LogRecord, Port, Slave
@@ -245,7 +245,7 @@ def build_system(structure: SystemStructure, parameter_set: Optional[str] = None
     order = stepping_order(structure)
     slaves: Dict[str, Slave] = {}
     unzipped: Dict[str, tuple] = {}
-    allowance = ssp.MAX_UNPACKED_BYTES - structure.unpacked
+    allowance = limits.MAX_UNPACKED_BYTES - structure.unpacked
     try:
         for name in order:
             component = structure.components[name]

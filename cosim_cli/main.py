@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import re
 import sys
 import warnings
@@ -23,6 +22,7 @@ from cosim.limits import MAX_RUNS, MAX_STEPS
 
 from .batch import DEFAULT_REPORTS, bench_command, campaign_command, reproduce_command
 from .building import built
+from .streams import PipeSafe, show_warning, stdout_closed, undecodable_argument
 
 DESCRIPTION = "The tethered-satellite pointing testbed: FMUs, an SSP and a co-simulation master."
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -276,72 +276,6 @@ def parser() -> argparse.ArgumentParser:
     return main_parser
 
 
-class _PipeSafe:
-    """stdout that drops what it cannot write once its reader has gone (``cosim run | head -1``) or it failed.
-
-    A failure other than a closed pipe (``> /dev/full``: ENOSPC) is kept in
-    :attr:`error` for :func:`main` to report in one line when the command ends.
-    """
-
-    def __init__(self, stream):
-        self._stream = stream
-        self.broken = False
-        self.error = None
-
-    def write(self, text):
-        if not self.broken:
-            try:
-                return self._stream.write(text)
-            except OSError as error:
-                self._broke(error)
-        return len(text)
-
-    def flush(self):
-        if not self.broken:
-            try:
-                self._stream.flush()
-            except OSError as error:
-                self._broke(error)
-
-    def _broke(self, error: OSError):
-        self.broken = True
-        if not isinstance(error, BrokenPipeError):
-            self.error = CosimOSError.of(error, "stdout")
-        # the interpreter flushes stdout once more at exit: let that write go nowhere
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, self._stream.fileno())
-        os.close(devnull)
-
-    def __getattr__(self, name):
-        return getattr(self._stream, name)
-
-
-def _stdout_closed() -> bool:
-    """Whether fd 1 is closed (``cosim run >&-``); if so it is opened on /dev/null, so that no file the
-    command opens becomes fd 1 and receives what an FMU prints."""
-    try:
-        os.fstat(1)
-        return sys.stdout is None
-    except OSError:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        if devnull != 1:
-            os.dup2(devnull, 1)
-            os.close(devnull)
-        return True
-
-
-def _undecodable(argv) -> str:
-    """The first argument that is not valid UTF-8 (decoded with surrogate escapes), or ''."""
-    for text in argv:
-        if any("\udc80" <= character <= "\udcff" for character in text):
-            return text
-    return ""
-
-
-def _warning(message, category, filename, lineno, file=None, line=None):
-    print(f"cosim: warning: {message}", file=sys.stderr)
-
-
 def _build_error(error: BaseException) -> bool:
     """A :class:`cosim_build.native.NativeBuildError`, which only the builder, once imported, raises.
 
@@ -355,10 +289,10 @@ def _build_error(error: BaseException) -> bool:
 def main(argv=None) -> int:
     """The command line: every mistake one line on stderr, status 2; the environment's failures (a full disk,
     stdout closed or full) one line, status 1 (:attr:`cosim.errors.CosimError.exit_status`)."""
-    if _stdout_closed():
+    if stdout_closed():
         print("cosim: error: stdout is closed; give it a file or /dev/null (> FILE)", file=sys.stderr)
         return 1
-    stdout, sys.stdout = sys.stdout, _PipeSafe(sys.stdout)
+    stdout, sys.stdout = sys.stdout, PipeSafe(sys.stdout)
     try:
         status = _main(sys.argv[1:] if argv is None else argv)
     finally:
@@ -374,8 +308,8 @@ def _main(argv) -> int:
     try:
         with interruption.raise_on_signals(), warnings.catch_warnings():
             warnings.simplefilter("always", CosimWarning)
-            warnings.showwarning = _warning
-            undecodable = _undecodable(argv)
+            warnings.showwarning = show_warning
+            undecodable = undecodable_argument(argv)
             if undecodable:
                 print(f"cosim: error: argument {quoted(undecodable)} is not valid UTF-8; give names in UTF-8",
                       file=sys.stderr)

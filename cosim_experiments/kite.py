@@ -23,9 +23,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
-from scipy import linalg
 
-from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign
 from cosim import ssp
 from cosim.errors import CosimError
@@ -36,17 +34,14 @@ from cosim_metrics import pointing
 from fmu_runtime.units import ARCSEC
 from plant_fmu import orbital_parameters, vehicle
 
+from .kite_window import ARM_CASE, REQUIREMENT, window_analysis
 from .runs import Work, WorkOutcome, lost_work, run_work
 
 #: The paper on the flight: orientation control "on the order of 1 arcsec".
 FLIGHT_CLAIM = 1.0  # arcsec
-#: Inertial pointing is feasible while the true attitude rms of every window stays below this [arcsec].
-REQUIREMENT = 1.0
 WINDOW = 50.0  # s, the windows of the feasibility check
 TRANSIENT = 20.0  # s, the transient from 80 arcsec, as in the paper's 20-500 s
 COMPARISON_STOP = 500.0  # s, the paper's window ends at 500 s
-#: The attach arm of the case that shows the table's travel as the limit [m].
-ARM_CASE = 0.05
 SHARED = ("StepperTable.fmu", "Autocollimator.fmu", "PointingController.fmu")
 KEPT_COLUMNS = ("time", "vehicle.attitude", "controller.attitude_prior", "table.position", "table.saturated",
                 "vehicle.tension", "vehicle.line_of_action_angle", "vehicle.moment_arm", "vehicle.tether_angle")
@@ -180,129 +175,6 @@ def _with_lab_columns(data: np.ndarray) -> np.ndarray:
         out["vehicle.moment_arm"] = np.where(data["vehicle.tension"] > 0,
                                              data["vehicle.torque"] / data["vehicle.tension"], 0.0)
     return out
-
-
-# ----------------------------------------------------------------------------------------------------------------
-# The design's loop at a reduced moment arm (evidence for the window of inertial pointing)
-
-
-@dataclass
-class ReducedArmLoop:
-    """The runtime controller on its design model with the plant gain scaled by ``gain = cos(psi)``.
-
-    The table is taken as instant (the stepper's moves end within milliseconds),
-    so ``r = u`` over each sample; the plant is
-    ``q'' = -kappa q + gain (F0/I) r`` with ``kappa`` the gravity-gradient
-    stiffness.  ``z(n+1) = A z(n) + b v(n)``, ``v`` the sensor noise.
-    """
-
-    gain: float
-    A: np.ndarray
-    b: np.ndarray
-    c_prior: np.ndarray
-
-    @property
-    def spectral_radius(self) -> float:
-        return float(max(abs(np.linalg.eigvals(self.A))))
-
-    def noise_rms(self, noise_rms: float) -> Tuple[float, float]:
-        """Steady rms [arcsec] of the true attitude q and of q_bar under white sensor noise [rad]."""
-        if self.spectral_radius >= 1.0:
-            return math.inf, math.inf
-        covariance = linalg.solve_discrete_lyapunov(self.A, noise_rms ** 2 * np.outer(self.b, self.b))
-        q = np.eye(len(self.b))[0]
-        return (math.sqrt(max(q @ covariance @ q, 0.0)) / ARCSEC,
-                math.sqrt(max(self.c_prior @ covariance @ self.c_prior, 0.0)) / ARCSEC)
-
-
-def reduced_arm_loop(design: ControllerDesign, gain: float, stiffness: float = 0.0,
-                     controller: Optional[PointingController] = None) -> ReducedArmLoop:
-    """:class:`ReducedArmLoop` of ``design`` on a plant of gain ``gain * F0/I`` (built by probing the runtime;
-    ``controller``, the runtime of ``design``, saves designing it again)."""
-    period = design.sample_period
-    plant = np.array([[0.0, 1.0], [-stiffness, 0.0]])
-    block = np.zeros((3, 3))
-    block[:2, :2], block[1, 2] = plant, gain * design.tension_over_inertia
-    hold = linalg.expm(block * period)
-    transition, command = hold[:2, :2], hold[:2, 2]
-    controller = PointingController(design) if controller is None else controller
-    size = 2 + 6  # [q, q_dot] and the controller's estimate (3), integral, command, attach point state
-
-    def step(z, noise):
-        state = {"estimate": [float(x) for x in z[2:5]], "integral": float(z[5]), "command": float(z[6]),
-                 "attach_point_state": float(z[7]), "attitude_prior": 0.0, "innovation": 0.0, "sample_count": 1}
-        controller.set_state(state)
-        u = controller.sample(float(z[0]) + noise)
-        after = controller.get_state()
-        plant_next = transition @ z[:2] + command * u
-        return (np.concatenate([plant_next, after["estimate"], [after["integral"], after["command"],
-                                                                after["attach_point_state"]]]),
-                controller.attitude_prior)
-
-    A, c_prior = np.zeros((size, size)), np.zeros(size)
-    for column in range(size):
-        A[:, column], c_prior[column] = step(np.eye(size)[column], 0.0)
-    b, _ = step(np.zeros(size), 1.0)
-    return ReducedArmLoop(gain, A, b, c_prior)
-
-
-def window_analysis(parameters: orbital_parameters.OrbitalSubsatelliteParameters, design: ControllerDesign,
-                    noise_rms: float, travel_limit: float) -> Dict[str, object]:
-    """How long inertial pointing can last: the moment arm's limit, the 1 arcsec limit, the table's travel.
-
-    The line of action turns at +n across the table, so the moment arm of the
-    tension, and with it the loop gain, is ``cos(psi)``, ``psi = n t``.  The
-    design's loop gives the smallest gain it is stable at and the gain below
-    which the noise-driven attitude rms passes 1 arcsec; an attach arm ``a``
-    needs the table at ``-c - a tan(psi)`` (the zero-torque position), which
-    leaves the travel at ``tan(psi) = (L - |c|)/a``.
-    """
-    n = parameters.orbital_rate
-    stiffness = 3.0 * n * n * parameters.inertia_difference / parameters.inertia
-    runtime = PointingController(design)
-
-    def loop(gain):
-        return reduced_arm_loop(design, gain, stiffness, runtime)
-
-    gains = np.linspace(1.0, 0.02, 99)
-    loops = [loop(float(g)) for g in gains]
-    radius = np.array([loop.spectral_radius for loop in loops])
-    rms = np.array([loop.noise_rms(noise_rms) for loop in loops])
-    unstable = gains[~(radius < 1.0)]
-    if not len(unstable) or radius[0] >= 1.0:
-        raise CosimError("the design's loop is not stable at full gain, or stable at every gain down to 0.02")
-    # bisection of the stability limit and of the 1 arcsec limit between grid points
-    unstable_gain = _bisect(lambda g: loop(g).spectral_radius - 1.0,
-                            float(gains[gains > unstable.max()].min()), float(unstable.max()))
-    over = gains[~(rms[:, 0] < REQUIREMENT)]
-    requirement_gain = (_bisect(lambda g: loop(g).noise_rms(noise_rms)[0] - REQUIREMENT, float(gains[gains > over.max()].min()), float(over.max()))
-                        if len(over) else math.nan)
-
-    def at(gain):
-        angle = math.acos(gain)
-        return {"gain": gain, "angle_deg": math.degrees(angle), "time": angle / n}
-
-    c = abs(parameters.cm_offset)
-    arm_angle = math.atan((travel_limit - c) / ARM_CASE)
-    return {"gains": gains, "spectral_radius": radius, "true_rms": rms[:, 0], "qbar_rms": rms[:, 1],
-            "stability": at(unstable_gain), "requirement": at(requirement_gain),
-            "nominal": dict(zip(("true_rms", "qbar_rms"), loop(1.0).noise_rms(noise_rms))),
-            "travel": {"arm": ARM_CASE, "angle_deg": math.degrees(arm_angle), "time": arm_angle / n,
-                       "travel_limit": travel_limit,
-                       # the integral action follows the ramp r = -c - a n t with a lag of (a n) / K3
-                       "ramp_lag": ARM_CASE * n / runtime.gains.K[2] / ARCSEC},
-            "quarter_orbit": math.pi / 2.0 / n}
-
-
-def _bisect(function, good: float, bad: float, iterations: int = 40) -> float:
-    """The root of ``function`` between ``good`` (negative) and ``bad`` (non-negative)."""
-    for _ in range(iterations):
-        middle = 0.5 * (good + bad)
-        if function(middle) < 0.0:
-            good = middle
-        else:
-            bad = middle
-    return 0.5 * (good + bad)
 
 
 # ----------------------------------------------------------------------------------------------------------------

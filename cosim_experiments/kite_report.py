@@ -10,7 +10,8 @@ import numpy as np
 from fmu_runtime.units import ARCSEC
 
 #: The paper on the flight: orientation control "on the order of 1 arcsec".
-from .kite import FLIGHT_CLAIM, REQUIREMENT, TRANSIENT, WINDOW, Summary
+from .kite import FLIGHT_CLAIM, TRANSIENT, WINDOW, Summary
+from .kite_window import REQUIREMENT
 
 __all__ = ["comparison_rows", "figure", "report_lines"]
 

@@ -25,7 +25,7 @@ from cosim import ssp
 from cosim.simulation import simulate
 import cosim_campaign as campaign
 from cosim_campaign.spec import Requirement
-from cosim_experiments import kite
+from cosim_experiments import kite, kite_window
 from fmu_runtime.errors import ParameterError
 from fmu_runtime.units import ARCSEC
 from plant_fmu import vehicle
@@ -420,7 +420,7 @@ def test_a_constant_aerodynamic_torque_ten_times_the_estimate_is_absorbed_by_the
 
 def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predicts(kite_ssp):
     numbers = kite.orbit_numbers(kite_ssp)
-    analysis = kite.window_analysis(numbers["parameters"], numbers["design"], numbers["sensor_noise"], 0.0508)
+    analysis = kite_window.window_analysis(numbers["parameters"], numbers["design"], numbers["sensor_noise"], 0.0508)
     assert 60 < analysis["requirement"]["angle_deg"] < analysis["stability"]["angle_deg"] < 75
     data = simulate(kite_ssp, parameter_set="inertial", stop_time=1250.0).data
     metrics = kite.run_metrics(data, 0.5, 1250.0)
