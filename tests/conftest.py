@@ -45,3 +45,10 @@ def kept_checkpoints(monkeypatch):
 
     monkeypatch.setattr(checkpoint, "save", keep_every_checkpoint)
     return kept
+
+
+@pytest.fixture
+def here(tmp_path, monkeypatch):
+    """The test's own working folder: the user's files live here, outputs go to ``out``."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path

@@ -16,7 +16,7 @@ import pytest
 
 from cosim import checkpoint, limits, safe_xml, ssp
 from cosim.errors import CosimError
-from test_reliability import _fmu_with, _replace, _ssp_with
+from archive_edits import _fmu_with, _replace, _ssp_with
 
 #: what reading any input within the archive limits may take, the whole process included (Python,
 #: numpy and fmpy alone take about 35 MB)

@@ -6,7 +6,7 @@ import pytest
 from cosim.errors import CosimError, quoted
 from cosim.simulation import simulate
 from cosim_cli import main as cli
-from test_reliability import _fmu_with, _members, _ssp_with, _write_zip
+from archive_edits import _fmu_with, _members, _ssp_with, _write_zip
 
 
 def _attribute(text: str) -> str:

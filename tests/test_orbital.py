@@ -1,31 +1,19 @@
-"""The KITE subsatellite in orbit (plant_fmu.orbital) and the second system, ssp/kite_orbit.ssp.
+"""The KITE subsatellite in orbit (plant_fmu.orbital) 
 
 Known answers: the orbital rate n = sqrt(mu / r^3); the microgravity 3 n^2 l, two thirds gravity gradient
 and one third centrifugal; the libration sqrt(3) n of a taut tether; the elastic mode sqrt(k / m); the
 linearization to the paper's Eq. (1) plus the gravity-gradient stiffness; the Jacobi integral; an
-independent numpy/scipy implementation of the same equations.  Then the FMU and the two systems sharing
-the table, sensor and controller FMU files byte for byte, and the closed loop in both pointing modes.
+independent numpy/scipy implementation of the same equations.
+(The FMU and the second system: tests/test_kite_system.py.)
 """
 import json
 import math
-import zipfile
 from dataclasses import replace
-from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 import scipy.integrate
-from lxml import etree
 
-import cosim_build.builder as build
-from controller_fmu.controller import PointingController
-from controller_fmu.design import ControllerDesign
-from cosim import ssp
-from cosim.simulation import simulate
-import cosim_campaign as campaign
-from cosim_campaign.spec import Requirement
-from cosim_experiments import kite, kite_window
 from fmu_runtime.errors import ParameterError
 from fmu_runtime.units import ARCSEC
 from plant_fmu import vehicle
@@ -33,9 +21,6 @@ from plant_fmu.orbital import OrbitalSubsatellite
 from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters, gravity_difference
 
 DEFAULTS = OrbitalSubsatelliteParameters()
-KITE_DIR = build.SSP_DIR / build.KITE_FOLDER
-SCHEMAS = Path(fmpy.__file__).parent / "ssp" / "schema"
-NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
 
 
 def at_rest(**changes):
@@ -283,190 +268,3 @@ def test_state_round_trips_through_json_bit_for_bit():
 def test_impossible_parameters_are_refused_with_one_line(changes, message):
     with pytest.raises(ParameterError, match=message):
         OrbitalSubsatellite(replace(DEFAULTS, **changes))
-
-
-# --- the FMU and the two systems ----------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="session")
-def kite_ssp(ssp_path):
-    return build.kite_ssp_path(ssp_path)
-
-
-def test_the_fmu_computes_the_orbit_and_has_the_vehicle_interface(fmu_paths, tmp_path):
-    from fmpy.fmi2 import FMU2Slave
-
-    path = fmu_paths["OrbitalSubsatellite"]
-    description = fmpy.read_model_description(str(path))
-    variables = {v.name: v for v in description.modelVariables}
-    laboratory = {v.name: v for v in fmpy.read_model_description(str(fmu_paths["AirBearingVehicle"])).modelVariables}
-    for name in ("attach_point", "attitude", "rate", "tension", "torque", "x", "y", "tether_angle", "slack"):
-        assert (variables[name].causality, variables[name].type, variables[name].unit) == (
-            laboratory[name].causality, laboratory[name].type, laboratory[name].unit), name
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=fmpy.extract(str(path), str(tmp_path / "fmu")),
-                      modelIdentifier="OrbitalSubsatellite", instanceName="vehicle")
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    names = ("orbital_rate", "microgravity", "tension_over_inertia", "libration_frequency", "elastic_frequency")
-    values = slave.getReal([variables[name].valueReference for name in names])
-    slave.terminate()
-    slave.freeInstance()
-    assert values == [DEFAULTS.orbital_rate, DEFAULTS.microgravity, DEFAULTS.tension_over_inertia,
-                      DEFAULTS.libration_frequency, DEFAULTS.elastic_frequency]
-
-
-def test_the_two_systems_share_the_table_sensor_and_controller_files_byte_for_byte(ssp_path, kite_ssp, fmu_paths):
-    with zipfile.ZipFile(ssp_path) as lab, zipfile.ZipFile(kite_ssp) as orbit:
-        lab_names, orbit_names = set(lab.namelist()), set(orbit.namelist())
-        for name in kite.SHARED:
-            assert lab.read(f"resources/{name}") == orbit.read(f"resources/{name}") == fmu_paths[
-                name[:-4]].read_bytes()
-        ssds = [_components(archive.read("SystemStructure.ssd")) for archive in (lab, orbit)]
-    assert ssds[0].keys() == ssds[1].keys() == {"controller", "table", "vehicle", "sensor"}
-    assert ssds[0]["vehicle"] == "resources/AirBearingVehicle.fmu"
-    assert ssds[1]["vehicle"] == "resources/OrbitalSubsatellite.fmu"
-    assert {ssds[0][c] for c in ("controller", "table", "sensor")} == {ssds[1][c] for c in ("controller", "table", "sensor")}
-    # each system holds only its own FMUs and parameter sets
-    assert "resources/OrbitalSubsatellite.fmu" not in lab_names and "resources/AirBearingVehicle.fmu" not in orbit_names
-    assert not [n for n in lab_names if "local_vertical" in n or "inertial" in n]
-    assert not [n for n in orbit_names if "fine_pointing" in n]
-    assert {"resources/local_vertical.ssv", "resources/inertial.ssv", "resources/inertial_turntable.ssv"} <= orbit_names
-    assert all(a == b for a, b in kite.shared_fmu_digests(ssp_path, kite_ssp).values())
-
-
-def _components(ssd_bytes):
-    root = etree.fromstring(ssd_bytes)
-    return {c.get("name"): c.get("source") for c in root.findall("ssd:System/ssd:Elements/ssd:Component", NS)}
-
-
-def test_kite_ssd_and_parameter_sets_are_valid_ssp_1_0():
-    ssd_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureDescription.xsd")))
-    assert ssd_schema.validate(etree.parse(str(KITE_DIR / "SystemStructure.ssd"))), ssd_schema.error_log
-    ssv_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureParameterValues.xsd")))
-    for path in sorted(KITE_DIR.glob("*.ssv")) + sorted(KITE_DIR.glob("*/*.ssv")):
-        assert ssv_schema.validate(etree.parse(str(path))), (path.name, ssv_schema.error_log)
-
-
-def test_component_level_bindings_hold_exactly_the_default_set_and_the_sets_differ_only_in_the_mode():
-    root = etree.parse(str(KITE_DIR / "SystemStructure.ssd")).getroot()
-    combined = {}
-    for component in root.findall("ssd:System/ssd:Elements/ssd:Component", NS):
-        sources = [b.get("source") for b in component.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS)]
-        assert len(sources) == 1
-        values = ssp.read_ssv(KITE_DIR / Path(sources[0]).relative_to("resources"))
-        combined.update({f"{component.get('name')}.{name}": value for name, value in values.items()})
-    default = ssp.read_ssv(KITE_DIR / "local_vertical.ssv")
-    assert combined == default
-    for name, modes in (("inertial", {"vehicle.inertial_pointing"}),
-                        ("inertial_turntable", {"vehicle.inertial_pointing", "vehicle.turntable"})):
-        other = ssp.read_ssv(KITE_DIR / f"{name}.ssv")
-        assert other.keys() == default.keys()
-        assert {key for key in default if other[key] != default[key]} == modes
-
-
-def test_the_controller_gets_the_orbits_f0_over_i_through_its_parameter_only():
-    values = {name: value.value for name, value in ssp.read_ssv(KITE_DIR / "local_vertical.ssv").items()}
-    fields = OrbitalSubsatelliteParameters.__dataclass_fields__
-    plant = replace(DEFAULTS, **{k.split(".", 1)[1]: v for k, v in values.items()
-                                 if k.startswith("vehicle.") and k.split(".", 1)[1] in fields})
-    assert values["controller.tension_over_inertia"] == plant.tension_over_inertia
-    lab = {name: value.value for name, value in ssp.read_ssv(build.SSP_DIR / "fine_pointing.ssv").items()}
-    shared = {k for k in values if k.startswith("controller.")} - {"controller.tension_over_inertia"}
-    assert {k: values[k] for k in shared} == {k: lab[k] for k in shared}
-    # the parameter reaches the design: another F0/I, other gains, same code
-    gains = PointingController(ControllerDesign(tension_over_inertia=plant.tension_over_inertia)).gains.K
-    other = PointingController(ControllerDesign(tension_over_inertia=1.2 * plant.tension_over_inertia)).gains.K
-    assert all(not math.isclose(a, b, rel_tol=1e-3) for a, b in zip(gains[:3], other[:3]))
-
-
-def test_libcosim_runs_the_kite_system_from_its_component_level_bindings(kite_ssp):
-    from cosim_tools.libcosim_master import run_libcosim
-
-    libcosim = run_libcosim(kite_ssp, stop_time=20.0, step_size=0.05)
-    jacobi = simulate(kite_ssp, stop_time=20.0, algorithm="jacobi").data
-    assert libcosim.dtype.names == jacobi.dtype.names
-    for name in ("vehicle.attitude", "vehicle.tension", "controller.command", "sensor.measurement"):
-        scale = np.max(np.abs(jacobi[name]))
-        assert np.max(np.abs(libcosim[name] - jacobi[name])) <= 1e-12 * scale, name
-
-
-@pytest.mark.parametrize("parameter_set", ["local_vertical", "inertial"])
-def test_closed_loop_settles_in_both_pointing_modes_through_the_master(kite_ssp, parameter_set):
-    quiet = simulate(kite_ssp, parameter_set=parameter_set, parameters={"sensor.noise_rms": 0}, stop_time=120.0).data
-    late = quiet["time"] >= 60.0
-    assert quiet["vehicle.attitude"][0] == pytest.approx(80 * ARCSEC)
-    assert np.max(np.abs(quiet["vehicle.attitude"][late])) < 0.05 * ARCSEC
-    assert np.mean(quiet["table.position"][late]) == pytest.approx(-0.6e-3, abs=0.02e-3)  # r = -c, Fig. 9b
-    assert quiet["controller.cm_estimate"][-1] == pytest.approx(0.6e-3, abs=0.02e-3)
-    assert not quiet["vehicle.slack"].any()
-    noisy = simulate(kite_ssp, parameter_set=parameter_set, stop_time=300.0).data
-    period = 0.5
-    metrics = kite.run_metrics(noisy, period, 300.0)
-    assert 0.4 < metrics["true_rms_20_500"] < 1.0 and metrics["censored"]
-
-
-def test_a_constant_aerodynamic_torque_ten_times_the_estimate_is_absorbed_by_the_estimator(kite_ssp):
-    torque = 1.4e-4  # N m: 10 x drag at 250 km on a 1 cm center-of-pressure offset (plant_fmu/README.md)
-    data = simulate(kite_ssp, parameters={"sensor.noise_rms": 0, "vehicle.disturbance_torque": torque},
-                    stop_time=150.0).data
-    late = data["time"] >= 100.0
-    tension = float(np.mean(data["vehicle.tension"][late]))
-    assert np.max(np.abs(data["vehicle.attitude"][late])) < 0.05 * ARCSEC
-    # the table holds the torque: T (r + c) = -torque
-    assert np.mean(data["table.position"][late]) == pytest.approx(-0.6e-3 - torque / tension, abs=0.01e-3)
-
-
-def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predicts(kite_ssp):
-    numbers = kite.orbit_numbers(kite_ssp)
-    analysis = kite_window.window_analysis(numbers["parameters"], numbers["design"], numbers["sensor_noise"], 0.0508)
-    assert 60 < analysis["requirement"]["angle_deg"] < analysis["stability"]["angle_deg"] < 75
-    data = simulate(kite_ssp, parameter_set="inertial", stop_time=1250.0).data
-    metrics = kite.run_metrics(data, 0.5, 1250.0)
-    assert not metrics["censored"]
-    assert abs(metrics["feasible_until"] - analysis["requirement"]["time"]) <= 2 * kite.WINDOW
-    assert metrics["true_rms_feasible"] < 0.8
-
-
-def test_the_kite_campaign_runs_in_a_short_form(kite_ssp, tmp_path):
-    path = Path(__file__).resolve().parent.parent / "examples" / "kite_robustness.toml"
-    plan = campaign.check_parameters(campaign.load_campaign(path), kite_ssp)
-    assert plan.ssp_path == build.kite_ssp_path(build.SSP_DIR / build.SSP_NAME)
-    assert plan.requirement.metric == "true_attitude_rms_20_500" and plan.requirement.threshold == 1.0
-    assert {d.parameter for d in plan.distributions} == {"vehicle.cm_offset", "vehicle.tether_axial_stiffness",
-                                                         "vehicle.inertia"}
-    # the short form asks for the windows an 80 s run has: never a window cut at the run's end
-    short = replace(plan, runs=2, stop_time=80.0, output=tmp_path / "kite", metrics=("true_attitude_rms_20_80",),
-                    requirement=Requirement("true_attitude_rms_20_80", 1.0))
-    result = campaign.run_campaign(short, kite_ssp, campaign.LocalBackend(2), progress=False, plots=False)
-    assert len(result.table) == 4 and all(row["status"] == "ok" for row in result.table)
-    for entry in result.summary:  # P(requirement met) with its Wilson interval, per pointing mode
-        assert entry["runs"] == 2 and entry["failed"] == 0
-        assert 0.0 <= entry["p_met_low"] <= entry["p_met"] <= entry["p_met_high"] <= 1.0
-        assert entry["p_met"] == 1.0  # 80 s runs: the rms of 20-80 s, well below 1 arcsec
-    text = campaign.summary_text(short, result.summary)
-    assert "P(true_attitude_rms_20_80 < 1)" in text
-
-
-@pytest.mark.slow
-def test_cosim_reproduce_writes_the_kite_section_its_figure_and_its_rows(ssp_path, tmp_path):
-    from cosim_experiments import report, reproduce
-
-    result = reproduce.reproduce(ssp_path, seeds=2, experiments=("kite",), progress=False)
-    paths = report.write_report(result, tmp_path)
-    text = paths["report"].read_text()
-    assert "## 8. KITE in orbit" in text and "byte for byte" in text and paths["kite"].name in text
-    assert paths["kite"].stat().st_size > 10_000
-    rows = [r for r in json.loads(paths["json"].read_text()) if r["experiment"].startswith("KITE in orbit")]
-    claims = {r["experiment"]: r for r in rows if r["paper"] == kite.FLIGHT_CLAIM}
-    assert claims["KITE in orbit: orbit, local-vertical pointing"]["simulated_mean"] < 1.0
-    assert claims["KITE in orbit: orbit, inertial pointing"]["simulated_mean"] < 1.0
-    assert claims[f"KITE in orbit: {kite.CASES['inertial_arm'].label}"]["simulated_mean"] > 1.0
-    stats = result.kite["statistics"]
-    assert stats["local_vertical"]["true_rms_20_500"].mean == pytest.approx(stats["lab"]["true_rms_20_500"].mean,
-                                                                           rel=0.05)
-    assert 900 < stats["inertial"]["feasible_until"].mean < 1150
-    assert stats["inertial_arm"]["saturated_at"].mean == pytest.approx(
-        result.kite["analysis"]["travel"]["time"], abs=5.0)
-    assert all(a == b for a, b in result.kite["digests"].values())

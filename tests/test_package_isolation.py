@@ -71,6 +71,7 @@ IN_ONE_PROCESS = """
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("first", ["original", "edited"])
 def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_plain_fmpy(plain_fmpy, fmu_paths, edited,
                                                                                     first, tmp_path):

@@ -5,7 +5,7 @@ import cosim_campaign as campaign
 from cosim.errors import CosimError
 from cosim.simulation import simulate
 from cosim_cli import main as cli
-from test_reliability import _members, _write_zip
+from archive_edits import _members, _write_zip
 
 VEHICLE_SSV = "resources/fine_pointing/vehicle.ssv"
 CM_OFFSET = b'<ssv:Parameter name="cm_offset"><ssv:Real value="0.0006" unit="m"/></ssv:Parameter>'

@@ -254,6 +254,7 @@ def test_every_output_of_every_fmu_alone_and_in_both_closed_loops_has_the_same_b
                                if (minor, run, column) in differences))
 
 
+@pytest.mark.slow
 def test_a_host_with_its_own_modules_of_the_same_names_changes_nothing(fmpy_pythons, built, ssp_path,
                                                                        master_attitude, tmp_path):
     decoys = tmp_path / "decoys"
@@ -298,6 +299,7 @@ def _modified_build(tmp_path) -> Path:
     return Path(completed.stdout.strip())
 
 
+@pytest.mark.slow
 def test_two_builds_of_one_model_in_one_process_each_run_their_own_code(fmpy_pythons, fmu_paths, tmp_path):
     modified = _modified_build(tmp_path)
     python = fmpy_pythons[sys.version_info.minor]
@@ -330,6 +332,7 @@ CYCLES = """
 """
 
 
+@pytest.mark.slow
 def test_a_thousand_load_simulate_unload_cycles_of_each_fmu_then_a_normal_exit(fmpy_pythons, fmu_paths, tmp_path):
     python = fmpy_pythons[sys.version_info.minor]
     script = tmp_path / "cycles.py"

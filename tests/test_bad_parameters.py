@@ -1,0 +1,152 @@
+"""Bad parameters, inputs and numbers: refused in one line by the master, or by the FMU itself through FMI."""
+import math
+import re
+
+import pytest
+
+from cosim.errors import CosimError
+from cosim.simulation import simulate
+
+from archive_edits import _members, _write_zip
+from cli_checks import _cli, _refused, _run, _slave
+
+
+PARAMETER_CASES = [
+    ("nothing.mass=1", "parameter 'nothing.mass' names unknown component 'nothing'"),
+    ("vehicle.colour=1", "'vehicle' has no variable 'colour'"),
+    ("vehicle.attitude=1", "'vehicle.attitude' is an output, not a parameter"),
+    ("vehicle.seed=1.5", "'1.5' is not an integer"),
+    ("controller.estimate_cm=maybe", "'maybe' is not a Boolean"),
+    ("vehicle.mass=nan", "'nan' is not finite"),
+    ("vehicle.inertia=inf", "'inf' is not finite"),
+    ("vehicle.mass=-1", "vehicle: exitInitializationMode failed at t = 0.0 s: mass must be positive"),
+    ("vehicle.inertia=0", "inertia must be positive"),
+    ("vehicle.spring_stiffness=-5", "spring_stiffness must be positive"),
+    ("vehicle.disturbance_torque_psd=-1e-9", "disturbance_torque_psd must be non-negative"),
+    ("table.time_constant=-0.2", "time_constant must be positive"),
+    ("controller.time_constant=-0.2", "time_constant"),
+    ("sensor.noise_rms=-1e-6", "noise_rms must be non-negative"),
+    ("sensor.dynamic_range=0", "dynamic_range must be positive"),
+    ("controller.sample_period=0", "sample_period"),
+]
+
+
+@pytest.mark.parametrize("override, message", PARAMETER_CASES, ids=[c[0] for c in PARAMETER_CASES])
+def test_a_bad_parameter_is_refused_in_one_line(ssp_path, tmp_path, capsys, override, message):
+    error = _refused(capsys, ssp_path, message, "--set", override)
+    if "failed at" in error:
+        assert "(" in error  # the FMI call's status follows the FMU's own message
+
+
+@pytest.mark.parametrize("fmu, parameter, value, message", [
+    ("AirBearingVehicle", "mass", -5.0, "mass must be positive and finite, got -5.0 kg"),
+    ("AirBearingVehicle", "spring_stiffness", -1.0, "spring_stiffness must be positive"),
+    ("StepperTable", "resolution", 0.0, "resolution must be positive"),
+    ("Autocollimator", "noise_rms", -1.0, "noise_rms must be non-negative and finite"),
+    ("PointingController", "sample_period", -0.5, "sample_period"),
+    ("OrbitalSubsatellite", "tether_length", 3e5, "tether_length must be shorter than the altitude"),
+])
+def test_the_fmu_itself_refuses_a_bad_parameter_in_initialization(fmu_paths, tmp_path, fmu, parameter, value,
+                                                                   message):
+    # straight through FMI, bypassing the master's own checks: every host gets the same protection
+    slave = _slave(fmu_paths[fmu], tmp_path)
+    slave.set_start_value(parameter, value)
+    with pytest.raises(CosimError, match=re.escape(message)) as raised:
+        slave.initialize(0.0, 1.0)
+    assert "exitInitializationMode failed" in str(raised.value)
+    statuses = [record.status for record in slave._log]
+    assert "ERROR" in statuses and "FATAL" not in statuses  # the FMU's own message, with fmi2Error
+    slave.terminate()
+
+
+@pytest.mark.parametrize("fmu, parameter", [("AirBearingVehicle", "mass"), ("Autocollimator", "noise_rms")])
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_the_fmu_refuses_a_parameter_that_is_not_finite_when_it_is_set(fmu_paths, tmp_path, fmu, parameter, value):
+    slave = _slave(fmu_paths[fmu], tmp_path)
+    with pytest.raises(CosimError, match=rf"fmi2SetReal: {parameter} = {value} is not a finite number"):
+        slave.set_start_value(parameter, value)
+    slave.initialize(0.0, 1.0)  # nothing changed: the instance goes on with its start value
+    slave.terminate()
+
+
+@pytest.mark.parametrize("fmu, value", [(f, v) for f in ("AirBearingVehicle", "StepperTable", "Autocollimator",
+                                                          "PointingController", "OrbitalSubsatellite")
+                                        for v in (float("nan"), float("inf"))])
+def test_a_nan_or_infinite_input_is_refused_where_it_is_set_and_changes_nothing(fmu_paths, tmp_path, fmu, value):
+    slave = _slave(fmu_paths[fmu], tmp_path)
+    slave.initialize(0.0, 10.0)
+    slave.do_step(0.0, 0.05)  # a sample for the controller: the NaN arrives between samples
+    slave.get_outputs()
+    before = list(slave.outputs.values["Real"])
+    slave.inputs.values["Real"][0] = value
+    with pytest.raises(CosimError, match=rf"fmi2SetReal failed at t = 0.0 s: fmi2SetReal: \w+ = {value} is not a "
+                                         "finite number"):
+        slave.set_inputs()
+    assert slave.failed
+    slave.get_outputs()
+    assert list(slave.outputs.values["Real"]) == before
+    slave.terminate()
+
+
+def _ssv_seed(ssp_path, tmp_path, value):
+    members = _members(ssp_path)
+    members["resources/fine_pointing.ssv"] = members["resources/fine_pointing.ssv"].replace(
+        b'<ssv:Parameter name="sensor.seed"><ssv:Integer value="1"/>',
+        f'<ssv:Parameter name="sensor.seed"><ssv:Integer value="{value}"/>'.encode())
+    return _write_zip(tmp_path / "seeded.ssp", members)
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--set", "sensor.seed=4294967297"],
+     "tethered_pointing.ssp: --set sensor.seed: 4294967297 is outside the range of an FMI Integer "
+     "(-2147483648 to 2147483647); it would wrap to 1"),
+    (["--set", "sensor.seed=-2147483649"], "-2147483649 is outside the range of an FMI Integer"),
+    (["--set", "vehicle.mass=5_0"], "--set vehicle.mass: '5_0' is not a number"),
+    (["--set", "sensor.seed=1_0"], "'1_0' is not an integer"),
+    (["--stop-time", "inf"], "argument --stop-time: 'inf' is not a finite number"),
+    (["--stop-time", "1e300"], "is 2e+301 communication steps, more than the limit of 2000000"),
+    (["--step", "inf"], "argument --step: 'inf' is not a finite number"),
+    (["--step", "1e-7"], "2.0 s in steps of 1e-07 s is 2e+07 communication steps, more than the limit"),
+    (["--checkpoint-every", "nan"], "argument --checkpoint-every: 'nan' is not a finite number"),
+    (["--component-step", "controller=inf"], "--component-step 'controller=inf': expected component=seconds"),
+    (["--output-interval", "0.07"], "output interval 0.07 s is not a whole number of communication steps of 0.05 s"),
+    (["--set", "vehicle.max_step=1e-9"], "vehicle: doStep failed at t = 0.0 s: max_step 1e-09 s would split the "
+                                         "0.05 s step into 50000000 RK4 substeps, more than 1000"),
+])
+def test_numbers_that_are_not_finite_or_not_in_range_are_refused_with_the_users_value(ssp_path, here, capsys,
+                                                                                     options, message):
+    _cli(capsys, _run(ssp_path, *options), message, out=here / "out")
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--params", "nothere"], "cosim: error: tethered_pointing.ssp: no parameter set 'nothere' in the SSP (known: "
+                              "fine_pointing, lag_model_table, no_cm_estimation, realistic_misalignment)"),
+    (["--params", "fine_pointng"], "no parameter set 'fine_pointng' in the SSP (did you mean 'fine_pointing'?)"),
+    (["--set", "vehicle.mas=5"], "tethered_pointing.ssp: --set: parameter 'vehicle.mas': 'vehicle' has no variable "
+                                 "'mas' (did you mean 'mass'?)"),
+    (["--set", "vehicl.mass=5"], "names unknown component 'vehicl' (did you mean 'vehicle'?)"),
+    (["--output-variables", "vehicle.atitude"], "output variable 'vehicle.atitude' is not an output of the system "
+                                                "(did you mean 'vehicle.attitude'"),
+    (["--component-step", "controler=0.5"], "--component-step names unknown component 'controler' (did you mean "
+                                            "'controller'?)"),
+])
+def test_misspelt_names_get_the_closest_valid_ones_and_the_users_file(ssp_path, here, capsys, options, message):
+    _cli(capsys, _run(ssp_path, *options), message, out=here / "out")
+
+
+def test_an_integer_beyond_32_bits_in_an_ssv_is_refused_not_wrapped(ssp_path, here, capsys):
+    _cli(capsys, _run(_ssv_seed(ssp_path, here, 4294967297)),
+         "fine_pointing.ssv: parameter 'sensor.seed': 4294967297 is outside the range of an FMI Integer",
+         out=here / "out")
+
+
+def test_the_api_refuses_the_same_numbers(ssp_path):
+    for options, message in [(dict(stop_time=math.inf), "stop time must be finite"),
+                             (dict(step_size=math.nan), "communication step must be positive and finite"),
+                             (dict(stop_time=1e300), "more than the limit of 2000000"),
+                             (dict(stop_time=2, max_steps=10), "more than the limit of 10"),
+                             (dict(checkpoint_every=math.nan), "checkpoint interval must be a positive, finite"),
+                             (dict(component_steps={"controller": math.inf}), "step of component 'controller'"),
+                             (dict(parameters={"sensor.seed": 4294967297}), "it would wrap to 1")]:
+        with pytest.raises(CosimError, match=re.escape(message)):
+            simulate(ssp_path, **{"stop_time": 2, **options})

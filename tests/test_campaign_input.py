@@ -1,0 +1,96 @@
+"""Campaign input: a campaign file, its values and its journal checked before the first run, each refusal one line."""
+import json
+
+import pytest
+
+import cosim_campaign as campaign
+
+from cli_checks import CAMPAIGN, _cli
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("requirement = { metric = 'noise_rms_0_2', below = nan }", "c.toml [campaign]: 'below' must be a finite number"),
+    ("stop_time = inf", "'stop_time' must be a finite number, got inf"),
+    ("step_size = 0.04", "controller.sample_period = 0.5 s is not a whole multiple of the step 0.04 s"),
+    ("parameter_set = 'fine_pointng'", "c.toml: parameter_set 'fine_pointng' is not in tethered_pointing.ssp "
+                                       "(did you mean 'fine_pointing'?)"),
+    ("runs = 100000000", "c.toml: 100000000 runs (100000000 per grid point), more than the limit of 100000 "
+                         "(raise it with --max-runs"),
+    ("[distributions]\n'vehicle.table_tilt' = { kind = 'normal', mean = nan, std = 1e-5 }",
+     "distribution 'vehicle.table_tilt': 'mean' must be a finite number, got nan"),
+    ("[distributions]\n'vehicle.table_tilt' = { kind = 'normal', mean = 5e-4, std = inf }",
+     "'std' must be a finite number, got inf"),
+    ("[parameters]\n'sensor.noise_rms' = -1e-6", "c.toml: the run: sensor: exitInitializationMode failed at t = 0.0 s: "
+                                               "noise_rms must be non-negative and finite, got -1e-06 rad"),
+    ("[grid]\n'sensor.noise_rms' = [1e-6, -1e-6]", "c.toml: sensor.noise_rms=-1e-06: sensor: exitInitializationMode"),
+    ("[distributions]\n'sensor.noise_rms' = { kind = 'uniform', low = -1e-6, high = 1e-6 }",
+     "c.toml: sensor.noise_rms=-5.744246145636762e-07: sensor: exitInitializationMode failed"),
+    ("runs = 3\n[distributions]\n'sensor.noise_rms' = { kind = 'choice', values = [2e-6, 3e-6, -1e-6] }",
+     "c.toml: the draw sensor.noise_rms=-1e-06: sensor: exitInitializationMode"),  # every value is tried
+    ("[grid]\n'sensor.seed' = [1, 4294967297]", "c.toml: 'sensor.seed': 4294967297 is outside the range of an FMI "
+                                                "Integer"),
+    ("[grid]\n'vehicle.max_step' = [1e-9]", "vehicle.max_step=1e-09: vehicle: doStep failed at t = 0.0 s"),
+])
+def test_a_campaign_the_fmus_would_refuse_is_refused_before_the_first_run(ssp_path, here, capsys, extra, message):
+    text = CAMPAIGN.format(ssp=ssp_path.as_posix())
+    if extra.startswith("runs = 3\n"):
+        text, extra = text.replace("runs = 1", "runs = 3"), extra.partition("\n")[2]
+    if extra.startswith("["):
+        text += extra + "\n"
+    else:
+        key = extra.partition(" ")[0]
+        text = "\n".join(line for line in text.splitlines() if not line.startswith(key + " ")) + "\n"
+        text = text.replace("[campaign]\n", f"[campaign]\n{extra}\n")
+    (here / "c.toml").write_text(text)
+    _cli(capsys, ["campaign", "c.toml", "--no-progress", "--workers", "1"], message)
+    assert not (here / "out").exists()
+
+
+@pytest.mark.parametrize("case, message", [
+    ("not UTF-8", "c.toml: not a UTF-8 text file (byte 10 is 0xff)"),
+    ("a folder", "c.toml: a folder, not a campaign file"),
+    ("output names a file", "/out: not a folder"),
+])
+def test_a_campaign_file_or_output_that_is_not_one_is_one_line(ssp_path, here, capsys, case, message):
+    text = CAMPAIGN.format(ssp=ssp_path.as_posix())
+    if case == "not UTF-8":
+        (here / "c.toml").write_bytes(b"# comment \xff\n" + text.encode())
+    elif case == "a folder":
+        (here / "c.toml").mkdir()
+    else:
+        (here / "c.toml").write_text(text)
+        (here / "out").write_text("a file\n")
+    _cli(capsys, ["campaign", "c.toml", "--no-progress"], message)
+
+
+@pytest.mark.parametrize("line, message", [
+    (b"\xff\xfe{}\n", "runs.jsonl: line 2 is not UTF-8 text"),
+    (b"[1, 2]\n", "runs.jsonl: line 2 is not a record of a campaign journal"),
+    (b'{"run": 0, "status": "ok"}\n', "runs.jsonl: line 2 is not a record of a campaign journal"),
+    (b'{"key": "k", "status": "ok", "attempts": 1, "error": "", "metrics": {"m": "x"}}\n', "line 2 is not a record"),
+])
+def test_a_journal_line_that_is_not_a_record_is_one_line(ssp_path, here, capsys, line, message):
+    (here / "c.toml").write_text(CAMPAIGN.format(ssp=ssp_path.as_posix()))
+    (here / "out").mkdir()
+    (here / "out" / campaign.JOURNAL).write_bytes(b'{"key": "cut sh' + b"\n" + line)  # a cut line is fine
+    _cli(capsys, ["campaign", "c.toml", "--no-progress", "--workers", "1"], message)
+
+
+def test_replicates_with_the_same_inputs_have_keys_of_their_own(tmp_path):
+    (tmp_path / "c.toml").write_text(CAMPAIGN.format(ssp="x.ssp").replace("runs = 1", "runs = 3"))
+    specs = campaign.run_specs(campaign.load_campaign(tmp_path / "c.toml"), "digest")
+    assert [spec.options.parameters for spec in specs] == [()] * 3
+    assert len({spec.key for spec in specs}) == 3
+
+
+def test_a_campaign_whose_runs_failed_ends_with_a_summary_line_and_status_1(ssp_path, here, capsys):
+    # an unstable design: it passes every check before the run and fails at 35.7 s, retried once
+    text = CAMPAIGN.format(ssp=ssp_path.as_posix()).replace("stop_time = 2.0", "stop_time = 40.0")
+    (here / "c.toml").write_text(text.replace('["noise_rms_0_2"]', '["noise_rms_0_40"]') +
+                                 "[parameters]\n'controller.sample_period' = 0.1\n'controller.time_constant' = 8.0\n")
+    _cli(capsys, ["campaign", "c.toml", "--no-progress", "--workers", "1"],
+         f"cosim: error: 1 of 1 runs failed after a retry; their errors are in {here / 'out' / 'results.csv'}",
+         status=1, out=here / "out")
+    record = json.loads((here / "out" / campaign.JOURNAL).read_text().splitlines()[0])
+    assert record["attempts"] == 2 and record["error"].startswith(
+        "controller: doStep failed at t = 35.7 s: command would be inf m")

@@ -1,0 +1,107 @@
+"""Checkpoints: a resumed run is the uninterrupted run bit for bit; a checkpoint that does not fit is refused first."""
+import json
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim import checkpoint
+from cosim.errors import CosimError
+from cosim.simulation import simulate
+from cosim_cli import main as cli
+
+from cli_checks import _child_run, _cli, _refused, _run, _same, _tree, _wait_for
+
+
+def test_a_resumed_run_gives_the_same_results_bit_for_bit(ssp_path, tmp_path, kept_checkpoints):
+    kept = kept_checkpoints
+    options = dict(stop_time=30, parameters={"vehicle.disturbance_torque_psd": 1e-9})
+    whole = simulate(ssp_path, checkpoint=tmp_path / "run.ckpt", checkpoint_every=7.5,
+                     output=tmp_path / "whole.csv", **options)
+    assert sorted(kept) == [150, 300, 450, 600]
+    (tmp_path / "middle.ckpt").write_bytes(kept[300])
+    resumed = simulate(ssp_path, resume=tmp_path / "middle.ckpt", output=tmp_path / "resumed.csv", **options)
+    assert _same(whole.data, resumed.data)
+    assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "resumed.csv").read_bytes()
+
+
+def test_a_resume_with_another_configuration_or_a_foreign_file_is_refused(ssp_path, tmp_path, capsys):
+    simulate(ssp_path, stop_time=2, checkpoint=tmp_path / "run.ckpt")
+    with pytest.raises(CosimError, match=r"run.ckpt: the checkpoint was taken with overrides = \[\]"):
+        simulate(ssp_path, stop_time=2, resume=tmp_path / "run.ckpt", parameters={"sensor.seed": 2})
+    (tmp_path / "junk.ckpt").write_bytes(b"junk")
+    _refused(capsys, ssp_path, "junk.ckpt: not a readable checkpoint", "--resume", str(tmp_path / "junk.ckpt"))
+
+
+@pytest.mark.slow
+def test_a_killed_run_resumed_from_its_checkpoint_by_the_cli_matches_an_uninterrupted_run(ssp_path, tmp_path):
+    killed, whole = tmp_path / "killed", tmp_path / "whole"
+    options = ["--stop-time", "300", "--checkpoint-every", "10", "--set", "sensor.seed=7"]
+    child = _child_run(ssp_path, killed, "--checkpoint", str(killed / "run.ckpt"), *options)
+    _wait_for(lambda: (killed / "run.ckpt").exists(), child)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    assert checkpoint.load(killed / "run.ckpt").tick < 6000
+    assert cli.main(["run", str(ssp_path), "--out", str(killed), "--resume", str(killed / "run.ckpt")]) == 0
+    assert cli.main(["run", str(ssp_path), "--out", str(whole)] + options) == 0
+    assert (killed / "fine_pointing.csv").read_bytes() == (whole / "fine_pointing.csv").read_bytes()
+
+
+def test_a_checkpoint_that_cannot_be_written_leaves_no_temporary_file(tmp_path):
+    (tmp_path / "run.ckpt").mkdir()
+    with pytest.raises(CosimError, match="cannot write the checkpoint"):
+        checkpoint.save(tmp_path / "run.ckpt", checkpoint.Checkpoint({}, 0, {}, [np.zeros(1, np.int64)]))
+    assert _tree(tmp_path) == {Path("run.ckpt")}
+
+
+def _edited_checkpoint(source: Path, target: Path, edit) -> Path:
+    with np.load(source) as archive:
+        arrays = {key: archive[key] for key in archive.files}
+    header = json.loads(arrays["configuration"].tobytes())
+    edit(arrays, header)
+    arrays["configuration"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    with open(target, "wb") as stream:
+        np.savez(stream, **arrays)
+    return target
+
+
+def _other_mass(arrays, header):
+    index = header["slaves"].index("vehicle")
+    state = arrays[f"state.{index}"].tobytes()
+    assert b'"mass":50.0' in state
+    arrays[f"state.{index}"] = np.frombuffer(state.replace(b'"mass":50.0', b'"mass":60.0'), dtype=np.uint8)
+
+
+CHECKPOINT_CASES = {
+    "missing state": (lambda arrays, header: arrays.pop("state.2"),
+                      "bad.ckpt: not a complete checkpoint (array 'state.2' is missing)"),
+    "missing rows": (lambda arrays, header: arrays.pop("rows.0"), "array 'rows.0' is missing"),
+    "overrides not a list": (lambda arrays, header: header.update(overrides=5),
+                             "bad.ckpt: checkpoint field 'overrides' is 5"),
+    "stop time a string": (lambda arrays, header: header.update(stop_time="2"),
+                           "bad.ckpt: checkpoint field 'stop_time' is '2'"),
+    "slaves not names": (lambda arrays, header: header.update(slaves=3), "checkpoint field 'slaves' is 3"),
+    "tick not an integer": (lambda arrays, header: arrays.update(tick=np.array(2.5)),
+                            "checkpoint array 'tick' is float64"),
+    "reversed ticks": (lambda arrays, header: arrays.update({"rows.0": arrays["rows.0"][::-1].copy()}),
+                       "bad.ckpt: checkpoint rows are not ticks 0..20 in order"),
+    "rows of another shape": (lambda arrays, header: arrays.update({"rows.1": arrays["rows.1"][:, :2].copy()}),
+                              "checkpoint result block"),
+    "another parameter in an FMU state": (_other_mass, "bad.ckpt: the FMU state of vehicle holds mass = 60.0, "
+                                                       "this run has 50.0"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CHECKPOINT_CASES))
+def test_a_checkpoint_that_does_not_fit_the_run_is_refused_before_resuming(ssp_path, here, capsys, case):
+    edit, message = CHECKPOINT_CASES[case]
+    simulate(ssp_path, stop_time=2, checkpoint=here / "good.ckpt", checkpoint_every=1.0)
+    taken = checkpoint.load(here / "good.ckpt")
+    assert taken.tick == 40
+    # the mid-run checkpoint: tick 20 of 40
+    checkpoint.save(here / "good.ckpt", checkpoint.Checkpoint(
+        taken.configuration, 20, taken.states, [taken.rows[0][:21]] + [block[:21] for block in taken.rows[1:]]))
+    _edited_checkpoint(here / "good.ckpt", here / "bad.ckpt", edit)
+    _cli(capsys, _run(ssp_path, "--resume", "bad.ckpt"), message, out=here / "out")
+    assert not (here / "out" / "fine_pointing.csv").exists()

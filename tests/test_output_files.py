@@ -1,0 +1,50 @@
+"""Output files: a killed or failed run keeps every completed step, a finished one replaces its output atomically."""
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.errors import CosimError
+from cosim.recorder import partial_path, read_csv
+from cosim.simulation import simulate
+
+from cli_checks import _child_run, _csv_rows, _same, _wait_for
+
+
+@pytest.mark.slow
+def test_a_killed_run_leaves_every_completed_step_and_never_a_half_file_under_the_final_name(ssp_path, tmp_path):
+    final = tmp_path / "fine_pointing.csv"
+    child = _child_run(ssp_path, tmp_path, "--stop-time", "100000")
+    _wait_for(lambda: _csv_rows(partial_path(final)) > 1000, child)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    assert not final.exists()
+    partial = read_csv(partial_path(final))
+    rows = len(partial)
+    assert rows > 1000
+    assert np.array_equal(partial["time"], np.arange(rows) * 0.05)
+    reference = simulate(ssp_path, stop_time=(rows - 1) * 0.05).data
+    assert _same(partial, reference)
+
+
+def test_a_finished_run_replaces_its_output_atomically(ssp_path, tmp_path, monkeypatch):
+    final = tmp_path / "run.csv"
+    final.write_text("old results\n")
+    renames = []
+    original = Path.replace
+    monkeypatch.setattr(Path, "replace", lambda self, target: renames.append((self, target)) or original(self,
+                                                                                                          target))
+    result = simulate(ssp_path, stop_time=2, output=final)
+    assert renames == [(partial_path(final), final)]
+    assert not partial_path(final).exists()
+    assert _same(read_csv(final), result.data)
+
+
+def test_a_failed_run_keeps_its_partial_file_and_the_previous_output(ssp_path, tmp_path):
+    final = tmp_path / "run.csv"
+    final.write_text("old results\n")
+    with pytest.raises(CosimError, match="vehicle: doStep failed"):
+        simulate(ssp_path, stop_time=2, output=final, parameters={"vehicle.max_step": 1e-9})
+    assert final.read_text() == "old results\n"
+    assert len(read_csv(partial_path(final))) >= 1
