@@ -50,6 +50,7 @@ def _tells_state_time(folder: Path) -> bool:
     return "def state_time(" in (folder / "resources" / package / "fmu_runtime" / "model_slave.py").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("logging_on", [0, 1], ids=["loggingOn false", "loggingOn true"])
 def test_misuse_state_cycles_and_all_fmus_in_one_c_process(hosts, unzipped, logging_on):
     specs = [_spec(unzipped[name], name) for name in IDENTIFIERS]
@@ -103,6 +104,7 @@ def _pyenv_library(minor):
     return found[0] if found else None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("minor", [9, 10, 12, 13], ids=lambda m: f"3.{m}")
 def test_a_c_host_runs_the_fmus_on_any_cpython_it_is_given_bit_for_bit(hosts, unzipped, minor):
     library = _pyenv_library(minor)

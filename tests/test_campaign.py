@@ -262,6 +262,7 @@ def test_shipped_examples_are_valid_campaigns(ssp_path, name):
     assert plan.ssp_path is None and plan.runs * len(plan.points) >= 40
 
 
+@pytest.mark.slow
 def test_a_script_without_the_main_guard_gets_one_line_not_a_failed_run_per_worker_start(ssp_path, tmp_path):
     # from stdin (or a script without `if __name__ == "__main__":`) every worker dies as it starts,
     # importing the script again; no run is charged with that

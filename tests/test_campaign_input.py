@@ -83,6 +83,7 @@ def test_replicates_with_the_same_inputs_have_keys_of_their_own(tmp_path):
     assert len({spec.key for spec in specs}) == 3
 
 
+@pytest.mark.slow
 def test_a_campaign_whose_runs_failed_ends_with_a_summary_line_and_status_1(ssp_path, here, capsys):
     # an unstable design: it passes every check before the run and fails at 35.7 s, retried once
     text = CAMPAIGN.format(ssp=ssp_path.as_posix()).replace("stop_time = 2.0", "stop_time = 40.0")

@@ -5,6 +5,8 @@ import re
 import sys
 from pathlib import Path
 
+import pytest
+
 from cosim.recorder import read_csv
 from cosim.simulation import simulate
 from cosim_cli import batch, main as cli
@@ -26,6 +28,7 @@ def test_info_lists_variables_units_parameter_sets_and_the_default_experiment(ss
     assert re.search(r"mass +parameter +Real +kg +50", printed)
 
 
+@pytest.mark.slow
 def test_validate_checks_up_to_initialization_and_names_what_fails(ssp_path, fmu_paths, here, capsys):
     for path, verdict in ((fmu_paths["PointingController"], "PointingController.fmu: valid FMI 2.0 co-simulation FMU"),
                           (ssp_path, "tethered_pointing.ssp: valid SSP 1.0, 4 components; it initializes with its "

@@ -80,6 +80,7 @@ def test_controller_on_its_own_sample_period_step_changes_nothing(ssp_path):
     assert base.data.tobytes() == multirate.data.tobytes()
 
 
+@pytest.mark.slow
 def test_jacobi_differs_from_gauss_seidel_by_a_first_order_coupling_error(ssp_path):
     """Jacobi delays each exchange by one step: the difference to Gauss-Seidel halves with the step."""
     def difference(step):

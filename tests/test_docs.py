@@ -12,6 +12,7 @@ import cosim_build.builder as build
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow
 def test_the_sphinx_docs_build_without_a_warning_and_list_every_variable(tmp_path):
     pytest.importorskip("sphinx")
     completed = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",

@@ -1,10 +1,12 @@
 """Events: a slack tether, the sensor's range and the table's travel limit are reported and the run goes on."""
 import numpy as np
+import pytest
 
 from cosim.simulation import simulate
 from cosim_cli import main as cli
 
 
+@pytest.mark.slow
 def test_slack_tether_range_and_travel_limit_are_reported_as_events_and_the_run_goes_on(ssp_path, tmp_path,
                                                                                         capsys):
     assert cli.main(["run", str(ssp_path), "--stop-time", "30", "--set", "vehicle.initial_rate=0.05",

@@ -32,6 +32,7 @@ def test_bias_without_the_estimator_is_minus_a_t_c_over_l2():
     assert cm_bias(FIG10, 0.4e-3) == pytest.approx(cm_bias(replace(FIG10, estimate_cm=True), 0.4e-3))
 
 
+@pytest.mark.slow
 def test_bias_closed_form_against_the_co_simulation(ssp_path):
     result = simulate(ssp_path, parameter_set="no_cm_estimation", parameters={"sensor.noise_rms": 0}, stop_time=300.0)
     samples = pointing.controller_samples(result.data, 0.5)
@@ -40,6 +41,7 @@ def test_bias_closed_form_against_the_co_simulation(ssp_path):
     assert np.mean(samples.attitude_prior[late]) == pytest.approx(cm_bias(FIG10, 0.4e-3), rel=2e-3)
 
 
+@pytest.mark.slow
 def test_ratio_for_the_papers_bias():
     ratio = ratio_for_bias(-2.05 * ARCSEC, 0.4e-3)
     assert 20 < ratio < 25

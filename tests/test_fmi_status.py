@@ -93,6 +93,7 @@ print(json.dumps({"statuses": statuses, "pending": pending, "log": log}))
 
 
 @pytest.mark.parametrize("logging_on", [0, 1], ids=["loggingOn false", "loggingOn true"])
+@pytest.mark.slow
 def test_a_keyboard_interrupt_in_the_model_is_fmi2_error_logged_under_its_own_category(fmu_paths, tmp_path,
                                                                                       logging_on):
     """The code a host recognizes an interruption by is the log category, not the message's words."""

@@ -82,6 +82,7 @@ def test_broken_fmus_and_archives_are_one_line(ssp_path, here, capsys, case, mes
     assert Path(os.getcwd()) == here  # fmpy changes into the library's folder and does not come back
 
 
+@pytest.mark.slow
 def test_a_nested_fmu_bomb_is_refused_before_any_member_is_read(ssp_path, here, capsys, monkeypatch):
     def bomb(data):  # 32 MB of zeros that deflate to 32 kB, inside the FMU inside the .ssp
         members = _members(io.BytesIO(data))

@@ -46,6 +46,7 @@ def test_a_changed_fmu_is_checked_whatever_the_cache_holds(cache, fmu_paths, tmp
     assert len(list(cache.iterdir())) == 1
 
 
+@pytest.mark.slow
 def test_runs_from_a_cold_and_a_warm_cache_and_without_one_are_the_same(ssp_path, cache, tmp_path, monkeypatch):
     cold = simulate(ssp_path, stop_time=5.0).data
     monkeypatch.setattr(fmu_loader, "_LOADED", {})
@@ -87,6 +88,7 @@ def test_folders_unused_for_30_days_go_when_one_is_added(cache, fmu_paths):
     assert sorted(path.name for path in cache.iterdir()) == ["b" * 32, "c" * 32]
 
 
+@pytest.mark.slow
 def test_a_fresh_process_runs_from_the_cache_the_tests_filled(ssp_path):
     # the session's cache (tests/conftest.py) already holds the FMUs: a child process uses it as it is
     code = ("from cosim.simulation import simulate; from cosim import fmu_cache, fmu_loader; "

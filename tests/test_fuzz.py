@@ -82,6 +82,7 @@ def _mutate(data: bytes, rng: random.Random) -> bytes:
     return _tree_mutation(data, rng) if rng.random() < 0.6 else _byte_mutation(data, rng)
 
 
+@pytest.mark.slow
 def test_mutated_ssd_files_read_or_raise_cosim_error(scratch):
     rng, path, outcomes = random.Random(6), scratch / "SystemStructure.ssd", {"read": 0, "refused": 0}
     for _ in range(CASES):
@@ -99,6 +100,7 @@ def test_mutated_ssd_files_read_or_raise_cosim_error(scratch):
     assert outcomes["read"] > CASES // 20 and outcomes["refused"] > CASES // 4, outcomes
 
 
+@pytest.mark.slow
 def test_mutated_ssv_files_read_or_raise_cosim_error(scratch):
     rng, path, outcomes = random.Random(7), scratch / "fine_pointing.ssv", {"read": 0, "refused": 0}
     for _ in range(CASES):
@@ -124,6 +126,7 @@ def _archive(members) -> bytes:
     return buffer.getvalue()
 
 
+@pytest.mark.slow
 def test_mutated_archives_load_or_raise_cosim_error(scratch):
     # the FMUs are stand-ins: loading checks that they are there, running would check what they are
     members = {"SystemStructure.ssd": SSD, "resources/fine_pointing.ssv": SSV}

@@ -71,6 +71,7 @@ def _in_annotation(markup):
      "more than 1000000 XML elements and attributes"),
     ("nested too deep", _elements(1, depth=limits.MAX_XML_DEPTH), "nested more than 64 deep"),
 ])
+@pytest.mark.slow
 def test_an_ssd_past_the_xml_limits_is_refused_in_bounded_memory(ssp_path, tmp_path, case, markup, message):
     path = _ssp_with(ssp_path, tmp_path, ssd=_in_annotation(markup))
     assert path.stat().st_size < 2 * 1024 * 1024
@@ -79,6 +80,7 @@ def test_an_ssd_past_the_xml_limits_is_refused_in_bounded_memory(ssp_path, tmp_p
     assert report["rss_mb"] < RSS_BOUND_MB, report
 
 
+@pytest.mark.slow
 def test_an_ssd_within_the_limits_is_read_in_bounded_memory(ssp_path, tmp_path):
     # the costliest documents the limits let through: as many nodes as allowed, as empty elements (the
     # dearer kind) or as attributes
@@ -90,6 +92,7 @@ def test_an_ssd_within_the_limits_is_read_in_bounded_memory(ssp_path, tmp_path):
         assert report["rss_mb"] < RSS_BOUND_MB, report
 
 
+@pytest.mark.slow
 def test_an_xml_document_over_the_byte_limit_is_refused_before_it_is_parsed(ssp_path, tmp_path):
     padding = "<!--" + " " * (limits.MAX_XML_BYTES + 10) + "-->"  # no node at all: the size alone refuses it
     path = _ssp_with(ssp_path, tmp_path, ssd=_in_annotation(padding))
@@ -98,6 +101,7 @@ def test_an_xml_document_over_the_byte_limit_is_refused_before_it_is_parsed(ssp_
     assert report["rss_mb"] < RSS_BOUND_MB, report
 
 
+@pytest.mark.slow
 def test_a_model_description_past_the_element_limit_is_refused(ssp_path, tmp_path):
     def bloat(data):
         return _fmu_with(data, edit=_replace("</fmiModelDescription>",
@@ -127,6 +131,7 @@ def _npy(array=None, header=None, body=b""):
     return buffer.getvalue()
 
 
+@pytest.mark.slow
 def test_an_inflated_checkpoint_is_refused_before_any_array_is_read(tmp_path):
     zeros = _npy(np.zeros(20_000_000))  # 160 MB that deflate to 160 kB (the report's case: 4 GiB from 4.2 MB)
     path = _stored_npz(tmp_path / "bomb.ckpt", {"configuration.npy": _npy(np.zeros(4, np.uint8)), "tick.npy": zeros},
@@ -162,6 +167,7 @@ def test_a_checkpoint_as_saved_passes_the_member_check(tmp_path):
     assert loaded.tick == 2 and loaded.states == {"a": b'{"x":1}'} and np.array_equal(loaded.rows[1], np.ones((3, 2)))
 
 
+@pytest.mark.slow
 def test_the_screen_counts_without_building_a_tree():
     # the counting pass refuses an element bomb before ElementTree allocates a node for it
     with pytest.raises(CosimError, match=r"^bomb.xml: more than 1000000 XML elements and attributes"):
@@ -183,6 +189,7 @@ def test_a_campaign_file_past_its_limits_is_refused_in_one_line(tmp_path, conten
     assert str(raised.value).startswith("c.toml: ") and "\n" not in str(raised.value)
 
 
+@pytest.mark.slow
 def test_a_model_description_of_many_variables_within_the_limits_is_read_in_bounded_memory(ssp_path, tmp_path):
     # as many variables as the limits let through (10 nodes each, about 170 bytes), read by fmpy as its
     # Python objects: what the largest accepted FMU costs

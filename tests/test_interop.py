@@ -69,6 +69,7 @@ def test_each_fmu_runs_in_a_c_host_without_python_and_agrees_with_fmpy(c_host, f
                                    err_msg=variable.name)
 
 
+@pytest.mark.slow
 def test_native_layer_compiles_to_the_same_bytes():
     compile_without_cache = native._compile.__wrapped__
     arguments = (native.sources(), native.build_libpython(), sys.version_info.minor)
@@ -83,6 +84,7 @@ def test_a_build_without_a_c_compiler_stops_with_one_line(monkeypatch):
     assert "\n" not in str(error.value)
 
 
+@pytest.mark.slow
 def test_each_fmu_ships_its_run_time_requirements_for_pythonfmu_deploy(fmu_paths):
     for path in fmu_paths.values():
         with zipfile.ZipFile(path) as archive:
@@ -100,6 +102,7 @@ def test_each_fmu_ships_its_run_time_requirements_for_pythonfmu_deploy(fmu_paths
 
 
 @pytest.mark.parametrize("identifier", IDENTIFIERS)
+@pytest.mark.slow
 def test_fmutool_check_finds_no_error(fmu_paths, identifier):
     completed = subprocess.run([str(Path(sys.executable).with_name("fmutool")), "-input", str(fmu_paths[identifier]),
                                 "-check"], capture_output=True, text=True, timeout=120)
@@ -132,6 +135,7 @@ def test_outputs_are_calculated_in_initialization_mode(fmu_paths, tmp_path):
 # --- libcosim, an independent master ------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_libcosim_reproduces_the_jacobi_master_to_round_off(ssp_path):
     stop = 30.0
     libcosim = run_libcosim(ssp_path, stop_time=stop, step_size=0.05)
@@ -148,6 +152,7 @@ def test_libcosim_reproduces_the_jacobi_master_to_round_off(ssp_path):
     assert attitude > 1e6 * np.max(np.abs(libcosim["vehicle.attitude"] - jacobi["vehicle.attitude"]))
 
 
+@pytest.mark.slow
 def test_libcosim_is_the_jacobi_master_on_libcosims_clock_bit_for_bit(ssp_path, monkeypatch):
     """With libcosim's time arithmetic (integer nanoseconds) the master's Jacobi gives the same bytes.
 
@@ -184,6 +189,7 @@ def test_libcosim_is_the_jacobi_master_on_libcosims_clock_bit_for_bit(ssp_path, 
     assert libcosim.tobytes() == jacobi.tobytes()
 
 
+@pytest.mark.slow
 def test_libcosim_differs_from_gauss_seidel_by_a_coupling_error_that_halves_with_the_step(ssp_path):
     def difference(step):
         libcosim = run_libcosim(ssp_path, stop_time=30.0, step_size=step)
@@ -291,6 +297,7 @@ def test_two_vehicles_in_one_process_run_as_each_would_alone(fmu_paths, tmp_path
     assert not np.array_equal(both.data["vehicle_a.attitude"], both.data["vehicle_b.attitude"])
 
 
+@pytest.mark.slow
 def test_two_vehicles_stepped_concurrently_by_libcosim_run_as_each_would_alone(fmu_paths, tmp_path):
     """libcosim steps the two instances from its thread pool at the same time."""
     both = run_libcosim(_vehicles_ssp(fmu_paths, tmp_path, ["vehicle_a", "vehicle_b"]), stop_time=20.0, step_size=0.05)
@@ -344,6 +351,7 @@ def _readme_blocks():
     return re.findall(r"```(python|bash)\n(.*?)```", section, re.S)
 
 
+@pytest.mark.slow
 def test_readme_commands_for_other_tools_run(built, tmp_path):
     fmus, ssp_file = built
     (tmp_path / "fmus").mkdir()

@@ -29,6 +29,7 @@ def _rows_are_a_prefix_of(path, reference):
     return len(data)
 
 
+@pytest.mark.slow
 def test_sigint_and_sigterm_at_twenty_random_moments_end_in_interrupted(ssp_path, here, capsys, monkeypatch):
     arguments = _run(ssp_path, "--stop-time", "100")
     reference = simulate(ssp_path, stop_time=100).data

@@ -120,6 +120,7 @@ def test_the_controller_gets_the_orbits_f0_over_i_through_its_parameter_only():
     assert all(not math.isclose(a, b, rel_tol=1e-3) for a, b in zip(gains[:3], other[:3]))
 
 
+@pytest.mark.slow
 def test_libcosim_runs_the_kite_system_from_its_component_level_bindings(kite_ssp):
     from cosim_tools.libcosim_master import run_libcosim
 
@@ -132,6 +133,7 @@ def test_libcosim_runs_the_kite_system_from_its_component_level_bindings(kite_ss
 
 
 @pytest.mark.parametrize("parameter_set", ["local_vertical", "inertial"])
+@pytest.mark.slow
 def test_closed_loop_settles_in_both_pointing_modes_through_the_master(kite_ssp, parameter_set):
     quiet = simulate(kite_ssp, parameter_set=parameter_set, parameters={"sensor.noise_rms": 0}, stop_time=120.0).data
     late = quiet["time"] >= 60.0
@@ -157,6 +159,7 @@ def test_a_constant_aerodynamic_torque_ten_times_the_estimate_is_absorbed_by_the
     assert np.mean(data["table.position"][late]) == pytest.approx(-0.6e-3 - torque / tension, abs=0.01e-3)
 
 
+@pytest.mark.slow
 def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predicts(kite_ssp):
     numbers = kite.orbit_numbers(kite_ssp)
     analysis = kite_window.window_analysis(numbers["parameters"], numbers["design"], numbers["sensor_noise"], 0.0508)
@@ -168,6 +171,7 @@ def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predi
     assert metrics["true_rms_feasible"] < 0.8
 
 
+@pytest.mark.slow
 def test_the_kite_campaign_runs_in_a_short_form(kite_ssp, tmp_path):
     path = Path(__file__).resolve().parent.parent / "examples" / "kite_robustness.toml"
     plan = campaign.check_parameters(campaign.load_campaign(path), kite_ssp)

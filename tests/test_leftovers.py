@@ -39,6 +39,7 @@ def _killed_while_holding(kind, parent):
     return made
 
 
+@pytest.mark.slow
 def test_a_partial_folder_of_a_killed_process_is_removed_by_the_next_one_made_there(tmp_path):
     left = _killed_while_holding("partial", tmp_path)
     assert {p.name.startswith(scratch.PARTIAL) for p in left} == {True}
@@ -71,6 +72,7 @@ def test_a_folder_killed_between_its_making_and_its_lock_goes_after_a_minute(tmp
     assert not stale.exists()
 
 
+@pytest.mark.slow
 def test_a_cache_entry_half_extracted_by_a_killed_process_is_removed_and_redone(tmp_path, monkeypatch, fmu_paths):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     root = fmu_cache.cache_root()
@@ -106,6 +108,7 @@ ENDED_WITHIN = 5.0
 
 @pytest.mark.parametrize("when, delay", [("starting", 0.3), ("first runs", 0.0), ("in full flow", 0.7),
                                          ("later", 2.0)])
+@pytest.mark.slow
 def test_a_campaign_sigkilled_leaves_no_worker_fork_server_or_tracker_running(ssp_path, tmp_path, when, delay):
     mark = f"COSIM_LEFTOVER_TEST={os.getpid()}_{when.replace(' ', '_')}"
     campaign_file = tmp_path / "c.toml"

@@ -172,12 +172,14 @@ def _omsimulator_clock(step: float, stop: float) -> list:
 
 
 @pytest.mark.parametrize("system", list(SYSTEMS))
+@pytest.mark.slow
 def test_omsimulator_opens_the_ssp_as_built_with_no_algebraic_loop_and_no_schema_warning(ssp_path, system, tmp_path):
     log = _run(_system_path(ssp_path, system), tmp_path, stop_time=0.1)
     assert not re.search(r"^(warning|error):", log, re.M), log
     assert "Alg. loop" not in log, log
 
 
+@pytest.mark.slow
 def test_without_the_initial_dependencies_omsimulator_finds_a_loop_through_the_four_fmus(ssp_path, tmp_path):
     """The check above can fail: FMI 2.0 reads a missing ``dependencies`` as every known, every input included."""
     log = _run(_without_initial_dependencies(ssp_path, tmp_path / "no_dependencies.ssp"), tmp_path, stop_time=0.1)

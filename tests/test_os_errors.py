@@ -63,6 +63,7 @@ def _complete_rows(path: Path) -> int:
     return len(rows) - 1
 
 
+@pytest.mark.slow
 def test_a_full_disk_during_a_run_is_one_line_status_1_and_the_partial_csv_ends_on_a_whole_row(tmp_path, ssp_path):
     with _tmpfs(tmp_path / "full", "256k") as full:
         completed = _cosim("run", ssp_path, "--out", full, "--stop-time", "200", "--no-plot")
@@ -72,6 +73,7 @@ def test_a_full_disk_during_a_run_is_one_line_status_1_and_the_partial_csv_ends_
 
 
 @pytest.mark.parametrize("outputs", [None, ("vehicle.attitude",)], ids=["compiled loop", "python recorder"])
+@pytest.mark.slow
 def test_the_api_raises_a_cosim_os_error_carrying_errno_and_path(tmp_path, ssp_path, outputs):
     # every output at every step is recorded by the compiled loop; a chosen few by the recorder in Python
     with _tmpfs(tmp_path / "full", "256k") as full:
@@ -90,6 +92,7 @@ def _file_size_limit(size):
     return limit
 
 
+@pytest.mark.slow
 def test_the_file_size_limit_is_one_line_status_1(tmp_path, ssp_path):
     # above every extracted file (the largest FMU is about 100 kB), below the results of 2000 s
     completed = _cosim("run", ssp_path, "--out", tmp_path, "--stop-time", "2000", "--no-plot",
@@ -104,12 +107,14 @@ def test_the_file_size_limit_while_extracting_names_tmpdir(tmp_path, ssp_path):
     assert "unreadable" not in error
 
 
+@pytest.mark.slow
 def test_a_full_stdout_is_one_line_status_1_after_the_command(ssp_path):
     with open("/dev/full", "wb") as full:
         completed = _cosim("info", ssp_path, stdout=full)
     _one_line(completed, 1, "stdout: No space left on device (ENOSPC)")
 
 
+@pytest.mark.slow
 def test_a_closed_stdout_is_refused_before_anything_runs(tmp_path, ssp_path):
     completed = _cosim("run", ssp_path, "--out", tmp_path / "out", "--stop-time", "1", stdout=None,
                        preexec_fn=lambda: os.close(1))
@@ -138,6 +143,7 @@ def test_a_lock_is_not_left_when_the_argv_it_records_is_not_utf8(tmp_path, monke
     assert not (folder / outputs.LOCK).exists()
 
 
+@pytest.mark.slow
 def test_a_nearly_full_tmpdir_is_named_not_the_users_archive(tmp_path, ssp_path):
     with _tmpfs(tmp_path / "tmp", "64k") as tmp:
         # enough room for Python to take it as $TMPDIR, not for the extracted .ssp
@@ -171,6 +177,7 @@ def test_four_concurrent_builds_into_one_folder_all_succeed_with_the_same_bytes(
     assert [p for p in out.rglob("*") if p.name.startswith(scratch.PARTIAL) or p.suffix == ".tmp"] == []
 
 
+@pytest.mark.slow
 def test_a_full_disk_during_a_campaign_is_one_line_status_1_and_its_journal_stays_readable(tmp_path, ssp_path):
     from cosim_campaign.journal import read_journal
 

@@ -38,6 +38,7 @@ def test_output_paths_are_checked_before_the_run_starts(ssp_path, here, capsys, 
     assert (here / "afile").read_text() == "mine\n"
 
 
+@pytest.mark.slow
 def test_two_runs_into_one_folder_never_mix(ssp_path, here, capsys):
     from cosim.recorder import read_csv
 
@@ -53,6 +54,7 @@ def test_two_runs_into_one_folder_never_mix(ssp_path, here, capsys):
     assert _tree(here / "out") == {Path("fine_pointing.csv")}  # the lock went with its run
 
 
+@pytest.mark.slow
 def test_a_killed_holder_leaves_no_stuck_lock_and_a_campaign_folder_is_held_too(ssp_path, here, capsys):
     holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from cosim import outputs\n"
                                "with outputs.hold(sys.argv[1]):\n    print('held', flush=True); time.sleep(60)",

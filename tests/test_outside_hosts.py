@@ -24,6 +24,7 @@ def _rows(path):
 
 
 @pytest.mark.parametrize("identifier", IDENTIFIERS)
+@pytest.mark.slow
 def test_fmusim_runs_each_fmu_with_its_default_settings_cleanly(fmu_paths, tmp_path, identifier):
     fmusim = outside_tool("fmusim")
     result = tmp_path / "result.csv"

@@ -155,6 +155,7 @@ designs = st.builds(
 
 @settings(max_examples=15, deadline=None)
 @given(designs, st.lists(st.floats(-0.01, 0.01), min_size=1, max_size=30))
+@pytest.mark.slow
 def test_controller_outputs_stay_finite_over_its_design_range(design, measurements):
     controller = SampledController(design)
     step = design.sample_period / 2

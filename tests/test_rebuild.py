@@ -2,10 +2,13 @@
 import json
 import zipfile
 
+import pytest
+
 import cosim_build as build
 from cosim_build import builder
 
 
+@pytest.mark.slow
 def test_a_current_build_is_reused_and_a_changed_one_rebuilt(tmp_path, monkeypatch):
     said = []
     fmus, ssp = build.build_all(tmp_path, announce=said.append)
@@ -38,6 +41,7 @@ def test_a_stamp_that_is_not_a_build_makes_it_stale(tmp_path):
     assert not build.is_current(tmp_path)
 
 
+@pytest.mark.slow
 def test_the_commands_say_in_one_line_when_they_build_and_nothing_when_they_reuse(tmp_path, capsys):
     from cosim_cli import main as cli
 

@@ -195,6 +195,7 @@ def dying_once(ssp_bytes, work):
     return run_work(ssp_bytes, work)
 
 
+@pytest.mark.slow
 def test_reproduce_runs_on_the_campaign_backend_and_a_dead_worker_is_retried_and_journaled(ssp_path, tmp_path):
     marker = dying_marker(ssp_path.read_bytes())
     marker.unlink(missing_ok=True)

@@ -23,6 +23,7 @@ sys.exit(0 if statuses == [0, 2, 1] else 1)
 """
 
 
+@pytest.mark.slow
 def test_no_temporary_folder_is_left_after_success_failure_interruption_or_a_kill(ssp_path, here, monkeypatch):
     folders = {name: here / name for name in ("sequence", "campaign", "ctrl-c", "killed")}
     for folder in folders.values():

@@ -23,6 +23,7 @@ def _same(a, b):
     assert [(r.component, r.status, r.message) for r in a.log] == [(r.component, r.status, r.message) for r in b.log]
 
 
+@pytest.mark.slow
 def test_runs_on_reset_instances_are_fresh_runs_bit_for_bit(ssp_path):
     with Session(ssp_path) as session:
         first = session.simulate(**RUNS[0])
@@ -34,6 +35,7 @@ def test_runs_on_reset_instances_are_fresh_runs_bit_for_bit(ssp_path):
     _same(first, simulate(ssp_path, **RUNS[0]))
 
 
+@pytest.mark.slow
 def test_a_failed_run_is_the_fresh_error_and_the_next_run_is_fresh(ssp_path):
     with Session(ssp_path) as session:
         session.simulate(stop_time=5.0, parameters={"sensor.seed": 9})

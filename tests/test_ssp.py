@@ -61,6 +61,7 @@ def test_the_built_ssd_and_parameter_sets_are_valid_against_the_ssp_1_0_xsd(ssp_
 
 
 @pytest.mark.parametrize("system", ["laboratory", "kite"])
+@pytest.mark.slow
 def test_the_built_ssd_and_parameter_sets_pass_pyssp_standards_compliance_check(ssp_path, system, tmp_path):
     pyssp = pytest.importorskip("pyssp_standard.ssd", reason="pyssp-standard is not installed")
     from pyssp_standard.ssv import SSV
