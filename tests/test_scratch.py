@@ -5,6 +5,8 @@ import subprocess
 import sys
 import tempfile
 
+import pytest
+
 import cosim_campaign as campaign
 from cosim import scratch
 from cosim.recorder import partial_path
