@@ -17,7 +17,8 @@ from lxml import etree
 import cosim_build.builder as build
 from cosim_build import native
 from cosim import ssp
-from cosim.algorithm import ALGORITHMS, Action, Jacobi
+from clocked_jacobi import jacobi_on_clock
+from cosim.algorithm import ALGORITHMS
 from cosim.errors import CosimError, CosimWarning
 from cosim_tools.libcosim_master import run_libcosim
 from cosim.simulation import simulate
@@ -161,30 +162,8 @@ def test_libcosim_is_the_jacobi_master_on_libcosims_clock_bit_for_bit(ssp_path, 
     """
     step_ns = 50_000_000
 
-    class JacobiOnTheNanosecondClock(Jacobi):
-        def __init__(self, system, base_step, ratios):
-            super().__init__(system, base_step, ratios)
-            self.system, self.jacobi, self.plan = system, self.plan, None
-
-        def step(self, tick):
-            time = tick * step_ns / 1e9
-            ratios = dict(self.jacobi.ratios)
-            for action, name in self.jacobi.operations:
-                ratio, slave = ratios[name], self.system.slaves[name]
-                if tick % ratio:
-                    continue
-                if action == Action.SET_INPUTS:
-                    slave.set_inputs()
-                elif action == Action.DO_STEP:
-                    slave.do_step(time, (tick + ratio) * step_ns / 1e9 - time)
-                elif action == Action.GET_OUTPUTS:
-                    slave.get_outputs()
-                else:
-                    for link in self.system.outgoing[name]:
-                        link.transfer()
-
     libcosim = run_libcosim(ssp_path, stop_time=30.0, step_size=step_ns / 1e9)
-    monkeypatch.setitem(ALGORITHMS, "jacobi", JacobiOnTheNanosecondClock)
+    monkeypatch.setitem(ALGORITHMS, "jacobi", jacobi_on_clock(lambda tick: tick * step_ns / 1e9))
     jacobi = simulate(ssp_path, stop_time=30.0, step_size=step_ns / 1e9, algorithm="jacobi").data
     assert libcosim.tobytes() == jacobi.tobytes()
 

@@ -18,7 +18,8 @@ from fmpy.fmi2 import FMU2Slave
 from lxml import etree
 
 import cosim_build.builder as build
-from cosim.algorithm import ALGORITHMS, Action, Jacobi
+from clocked_jacobi import jacobi_on_clock
+from cosim.algorithm import ALGORITHMS
 from cosim.content_guid import GUID_MEMBER, content_guid
 from cosim.simulation import simulate
 from cosim_build.model_description import model_description
@@ -233,30 +234,7 @@ def test_omsimulator_is_the_jacobi_master_within_round_off_and_bit_for_bit_on_it
 
     clock = _omsimulator_clock(step, stop)
 
-    class JacobiOnOMSimulatorsClock(Jacobi):
-        """Jacobi's own plan, walked in Python on OMSimulator's communication points (no plan: no C loop)."""
-
-        def __init__(self, system, base_step, ratios):
-            super().__init__(system, base_step, ratios)
-            self.system, self.jacobi, self.plan = system, self.plan, None
-
-        def step(self, tick):
-            ratios = dict(self.jacobi.ratios)
-            for action, name in self.jacobi.operations:
-                ratio, slave = ratios[name], self.system.slaves[name]
-                if tick % ratio:
-                    continue
-                if action == Action.SET_INPUTS:
-                    slave.set_inputs()
-                elif action == Action.DO_STEP:
-                    slave.do_step(clock[tick], clock[tick + ratio] - clock[tick])
-                elif action == Action.GET_OUTPUTS:
-                    slave.get_outputs()
-                else:
-                    for link in self.system.outgoing[name]:
-                        link.transfer()
-
-    monkeypatch.setitem(ALGORITHMS, "jacobi", JacobiOnOMSimulatorsClock)
+    monkeypatch.setitem(ALGORITHMS, "jacobi", jacobi_on_clock(clock.__getitem__))
     on_its_clock = simulate(path, algorithm="jacobi").data
     assert theirs["time"].tobytes() == np.array(clock).tobytes()
     for name in names:
