@@ -15,9 +15,9 @@ import numpy as np
 from .algorithm import ALGORITHMS
 from .errors import CosimError, CosimTypeError, quoted
 from .limits import MAX_STEPS
+from .parameters import parse_override
 from .replacement import MISSING_POLICIES
 from .ssp import suggest
-from .system import parse_override
 
 __all__ = ["RunOptions", "Value", "as_path", "parse_parameters", "parse_replacements", "run_options", "value_text"]
 

@@ -34,8 +34,8 @@ from .checkpoint import file_digest
 from .errors import CosimError, CosimWarning, ReplacementError, quoted
 from .fmu_loader import load_fmu
 from .instance import LogRecord
+from .parameters import collect_parameters
 from .ssp import Component, SystemStructure, suggest
-from .system import collect_parameters
 from .units import UnitDefinition, fmu_units, parameter_unit_problem, ssd_units, unit_problem
 
 __all__ = ["FmuInterface", "MISSING_POLICIES", "Replacement", "Variable", "check_saves_state", "match_component",

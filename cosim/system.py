@@ -1,13 +1,13 @@
-"""Set up a co-simulation from a system structure: instances, parameters, connections.
+"""Set up a co-simulation from a system structure: instances, connections, stepping order and initialization.
 
 Setup is kept apart from execution: :func:`build_system` reads what the SSP
 says, refuses what is wrong with one clear message, instantiates the FMUs and
-applies parameters; the algorithms in :mod:`cosim.algorithm` only step it.
+applies parameters (:mod:`cosim.parameters`); the algorithms in
+:mod:`cosim.algorithm` only step it.
 """
 from __future__ import annotations
 
 import ctypes
-import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,11 +16,13 @@ from typing import Dict, List, Optional, Sequence
 from . import limits, ssp
 from .errors import CosimError, CosimWarning, quoted
 from .fmu_loader import load_fmu
-from .instance import LogRecord, Port, Slave, kind, unit as unit_of
-from .ssp import ParameterValue, SystemStructure, convert, suggest
-from .units import conversion, fmu_units, parameter_unit_problem, ssd_units, unit_problem
+from .instance import LogRecord, Port, Slave, kind
+from .parameters import apply_parameters, collect_parameters
+from .ssp import SystemStructure, suggest
+from .units import conversion, fmu_units, ssd_units, unit_problem
 
-_PARAMETER_CAUSALITIES = ("parameter",)
+__all__ = ["Link", "System", "build_system", "find_algebraic_loop", "reset_system", "restore", "state_of",
+           "stepping_order"]
 
 
 @dataclass
@@ -83,14 +85,6 @@ class System:
                 pass
 
 
-def parse_override(text: str, origin: str = "--set") -> tuple:
-    """Split ``component.variable=value`` of ``--set`` (or of the API's ``parameters``, ``origin`` in messages)."""
-    name, separator, value = text.partition("=")
-    if not separator or "." not in name or not value.strip():
-        raise CosimError(f"{origin} {text!r}: expected component.variable=value")
-    return name.strip(), value.strip()
-
-
 def stepping_order(structure: SystemStructure) -> List[str]:
     """Components in dependency order; a feedback loop starts at its first component in the SSD.
 
@@ -111,42 +105,6 @@ def stepping_order(structure: SystemStructure) -> List[str]:
         order.append(chosen)
         remaining.remove(chosen)
     return order
-
-
-def collect_parameters(structure: SystemStructure, parameter_set: Optional[str],
-                        overrides: Sequence[str], overrides_origin: str = "parameters") -> Dict[str, tuple]:
-    """Parameter values by "component.variable": (value or text, type or None, unit, origin).
-
-    An origin is what a message names: the ``.ssv`` in the archive, or ``overrides_origin`` (``parameters``
-    from the API, ``--set`` from the command line); :func:`cosim.simulation.simulate` puts the ``.ssp`` before it.
-    """
-    values: Dict[str, tuple] = {}
-
-    def add_set(entries: Dict[str, ParameterValue], origin: str, prefix: str = "", level=None) -> None:
-        for name, parameter in entries.items():
-            if prefix + name in structure.unbound:  # a replaced component's FMU lacks it (cosim.replacement)
-                continue
-            if level is not None:  # the bindings of one level (a component's, the system's) must not overlap
-                if prefix + name in level:
-                    raise CosimError(f"SystemStructure.ssd: parameter {quoted(prefix + name)} is bound twice, by "
-                                     f"{level[prefix + name]} and by {origin}; keep one")
-                level[prefix + name] = origin
-            values[prefix + name] = (parameter.value, parameter.type, parameter.unit, origin)
-
-    components: Dict[str, str] = {}
-    for name, component in structure.components.items():
-        for source in component.parameter_bindings:
-            add_set(structure.ssv(source), source, prefix=name + ".", level=components)
-    if parameter_set is None:
-        system: Dict[str, str] = {}
-        for source in structure.system_bindings:
-            add_set(structure.ssv(source), source, level=system)
-    else:
-        add_set(structure.parameter_set(parameter_set), f"parameter set {parameter_set}")
-    for text in overrides:
-        name, value = parse_override(text, overrides_origin)
-        values[name] = (value, None, None, overrides_origin)
-    return values
 
 
 def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]) -> List[Link]:
@@ -304,7 +262,7 @@ def build_system(structure: SystemStructure, parameter_set: Optional[str] = None
         if loop:
             raise CosimError(f"SystemStructure.ssd: algebraic loop through direct-feedthrough outputs: "
                              f"{' -> '.join(loop)}")
-        applied = _apply_parameters(slaves, values, ssd_units(structure.folder / "SystemStructure.ssd"))
+        applied = apply_parameters(slaves, values, ssd_units(structure.folder / "SystemStructure.ssd"))
         outgoing = {name: [link for link in links if link.source is slave] for name, slave in slaves.items()}
         system = System(slaves, links, outgoing, applied, log, {})
         _initialize(system, start_time, stop_time)
@@ -345,60 +303,8 @@ def reset_system(system: System, structure: SystemStructure, parameter_set: Opti
     _warn_open_inputs(structure, system.slaves, system.log)  # a new system's log starts with them
     for slave in system.slaves.values():
         slave.reset()
-    system.parameters = _apply_parameters(system.slaves, values, ssd_units(structure.folder / "SystemStructure.ssd"))
+    system.parameters = apply_parameters(system.slaves, values, ssd_units(structure.folder / "SystemStructure.ssd"))
     _initialize(system, start_time, stop_time)
-
-
-def _apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple], units) -> Dict[str, object]:
-    """Set each parameter's value on its variable, converted from its unit (``units``: the SSD's) to the variable's."""
-    applied = {}
-    for name, (value, given, unit, origin) in values.items():
-        where = f"{origin}: " if origin else ""
-        component, _, variable_name = name.partition(".")
-        if component not in slaves:
-            raise CosimError(f"{where}parameter {quoted(name)} names unknown component {quoted(component)}"
-                             f"{suggest(component, slaves)}")
-        variable = slaves[component].variables.get(variable_name)
-        if variable is None:
-            parameters = [v for v, d in slaves[component].variables.items() if d.causality == "parameter"]
-            raise CosimError(f"{where}parameter {quoted(name)}: {quoted(component)} has no variable "
-                             f"{quoted(variable_name)}"
-                             f"{suggest(variable_name, parameters)}")
-        if variable.causality not in _PARAMETER_CAUSALITIES:
-            raise CosimError(f"{where}{quoted(name)} is an {variable.causality}, not a parameter")
-        variable_kind = kind(variable)
-        if given is None:  # text from the caller
-            value = convert(value, variable_kind, f"{origin} {name}")
-        elif given != variable_kind and not (given == "Integer" and variable_kind == "Real"):
-            raise CosimError(f"{where}parameter {quoted(name)} is given as {given} but the variable is "
-                             f"{variable.type}")
-        declared = unit_of(variable)
-        declared_units = fmu_units(slaves[component].model_description)
-        given_units = {**declared_units, **units}  # a unit the SSD does not define is the FMU's of that name
-        problem = parameter_unit_problem(unit, given_units, declared, declared_units)
-        if problem:
-            raise CosimError(f"{where}parameter {quoted(name)} {problem}")
-        if variable_kind == "Real":
-            scale, offset = conversion(unit, given_units, declared, declared_units)
-            value = scale * float(value) + offset if (scale, offset) != (1.0, 0.0) else float(value)
-        elif variable_kind == "Integer":
-            value = ssp.check_integer(value, f"{where}parameter {quoted(name)}")
-        _check_range(variable, value, f"{where}parameter {quoted(name)}")
-        slaves[component].set_start_value(variable_name, value)
-        applied[name] = value
-    return applied
-
-
-def _check_range(variable, value, what: str) -> None:
-    """Refuse a value outside the variable's declared min and max, its domain (FMI 2.0: an error; fmpy would pass
-    it on, and this project's FMUs refuse it at fmi2SetReal, naming no file of the user's)."""
-    low = -math.inf if variable.min is None else float(variable.min)
-    high = math.inf if variable.max is None else float(variable.max)
-    if not low <= value <= high:
-        unit = f" {variable.unit}" if variable.unit else ""
-        bounds = ("-inf" if variable.min is None else variable.min, "inf" if variable.max is None else variable.max)
-        raise CosimError(f"{what}: {value!r} is outside the variable's domain [{bounds[0]}, {bounds[1]}]{unit} "
-                         "(its min and max in the FMU)")
 
 
 def state_of(system: System) -> Dict[str, bytes]:

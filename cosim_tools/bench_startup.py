@@ -188,7 +188,7 @@ def _child(report: str, *command: str) -> None:
            lambda *a, validate=True: None if validate else "FMUs: read the cached modelDescriptions")
     _timed(compiled, "_compile", spent, lambda *a: "compile the stepping loop (once per machine)")
     _timed(Slave, "__init__", spent, lambda *a: "instantiate the FMUs (their Python packages imported)")
-    _timed(system, "_apply_parameters", spent, lambda *a: "apply the parameters")
+    _timed(system, "apply_parameters", spent, lambda *a: "apply the parameters")
     _timed(Slave, "initialize", spent, lambda slave, *a: ("initialize the controller (its LQR and Kalman design)"
                                                           if slave.name == "controller"
                                                           else "initialize the plant FMUs"))

@@ -133,7 +133,7 @@ def test_the_controllers_lag_is_zero_or_at_least_a_nanosecond(fmu_paths, tmp_pat
 def _shipped_values(ssp_path):
     """Every parameter value the shipped parameter sets and the experiments give, with its FMU's class name."""
     from cosim import ssp as ssp_module
-    from cosim.system import collect_parameters
+    from cosim.parameters import collect_parameters
 
     structure = ssp_module.load(ssp_path)
     try:
