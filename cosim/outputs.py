@@ -14,11 +14,11 @@ import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Dict, Iterable, Iterator, Tuple
+from typing import Dict, Iterable, Iterator, Sequence, Tuple
 
 from .errors import CosimError
 
-__all__ = ["LOCK", "check_distinct", "check_file", "check_folder", "hold"]
+__all__ = ["LOCK", "check_distinct", "check_file", "check_folder", "check_paths", "hold"]
 
 #: The lock file of an output folder while a process writes into it.
 LOCK = ".cosim.lock"
@@ -93,6 +93,20 @@ def check_distinct(inputs: Iterable[Tuple[str, Path]], written: Iterable[Tuple[s
             resolved, input_file = Path(os.path.realpath(path)), Path(os.path.realpath(other))
             if input_file.is_file() and input_file in resolved.parents:
                 raise CosimError(f"{what} {path}: inside {other_what} {other}, which is a file this command reads")
+
+
+def check_paths(read: Sequence, written: Sequence, checkpoint=None, resume=None) -> None:
+    """Refuse a file a run writes that is a file it reads or another file it writes, before it starts.
+
+    ``read`` and ``written`` hold ``(what, path)`` pairs, ``what`` naming the
+    argument or option in the message; ``checkpoint`` and ``resume`` are such
+    pairs or None.  A checkpoint written over the one the run resumes from is
+    allowed (the resume is read fully before the run writes anything); every
+    other pair is refused (:func:`check_distinct`).
+    """
+    read, written = list(read), list(written)
+    check_distinct(read + ([resume] if resume is not None else []), written)
+    check_distinct(read, written + ([checkpoint] if checkpoint is not None else []))
 
 
 def _owner(lock: Path) -> str:

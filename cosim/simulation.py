@@ -33,8 +33,11 @@ from .options import RunOptions, as_path, run_options
 from .observers import Checkpointer, Event, EventDetector, Observer
 from .recorder import Recorder, partial_path, units_path
 from .replacement import check_saves_state, replace_components
+from .resume import resume
 from .instance import LogRecord
-from .system import build_system, reset_system, restore, state_of
+from .system import build_system, reset_system, state_of
+
+__all__ = ["Session", "SimulationResult", "shared_session", "simulate", "time_grid"]
 
 
 @dataclass
@@ -204,20 +207,6 @@ class Session:
         return _checked_run(self, self.ssp_path, run_options(options, **changes), observers)
 
 
-def check_paths(read: Sequence, written: Sequence, checkpoint=None, resume=None) -> None:
-    """Refuse a file a run writes that is a file it reads or another file it writes, before it starts.
-
-    ``read`` and ``written`` hold ``(what, path)`` pairs, ``what`` naming the
-    argument or option in the message; ``checkpoint`` and ``resume`` are such
-    pairs or None.  A checkpoint written over the one the run resumes from is
-    allowed (the resume is read fully before the run writes anything); every
-    other pair is refused (:func:`cosim.outputs.check_distinct`).
-    """
-    read, written = list(read), list(written)
-    outputs.check_distinct(read + ([resume] if resume is not None else []), written)
-    outputs.check_distinct(read, written + ([checkpoint] if checkpoint is not None else []))
-
-
 def _checked_run(session, ssp_path, options: RunOptions, observers: Sequence[Observer]) -> SimulationResult:
     """The paths checked, signals deferred, the output folder held and OS errors one line, around one run."""
     if isinstance(observers, (str, bytes)) or not isinstance(observers, Sequence) \
@@ -261,7 +250,7 @@ def _held_run(session, ssp_path, options: RunOptions, observers: Sequence[Observ
         outputs.check_file(path, what)
     # the FMUs that replace components are read too: no result or checkpoint may be written over one
     read = [("ssp_path", ssp_path)] + [(f"replace: {component}", path) for component, path in options.replace]
-    check_paths(read, written, checkpoint, ("resume", options.resume) if options.resume is not None else None)
+    outputs.check_paths(read, written, checkpoint, ("resume", options.resume) if options.resume is not None else None)
     saved = checkpoints.load(options.resume) if options.resume is not None else None
     with interruption.deferred(), (outputs.hold(output.parent, "output") if output is not None else nullcontext()):
         if session is not None:
@@ -312,8 +301,8 @@ def _run(structure, ssp_path, options: RunOptions, saved, observers, session: Op
             _check_outputs(system, output_variables)
         algorithm_object = ALGORITHMS[options.algorithm](system, step, ratios)
         recorder = Recorder(system, stop_tick - start_tick, step, output_variables, interval, start_tick)
-        first_tick = start_tick if saved is None else _resume(system, recorder, saved, options.resume, start_tick,
-                                                              stop_tick)
+        first_tick = start_tick if saved is None else resume(system, recorder, saved, options.resume, start_tick,
+                                                             stop_tick)
         interruption.check()  # setup is over: a signal that came during it stops the run here
         if options.output is not None:
             recorder.stream_to(options.output)
@@ -382,42 +371,3 @@ def _check_outputs(system, names: Sequence[str]) -> None:
     for name in names:
         if name not in known:
             raise CosimError(f"output variable {quoted(name)} is not an output of the system{ssp.suggest(name, known)}")
-
-
-def _parameters(system) -> Dict[str, Dict[str, object]]:
-    return {name: {variable: slave.get_value(variable) for variable, description in slave.variables.items()
-                   if description.causality == "parameter"} for name, slave in system.slaves.items()}
-
-
-def _resume(system, recorder: Recorder, saved: checkpoints.Checkpoint, path, start_tick: int,
-            stop_tick: int) -> int:
-    """Put the slaves and the recorder back where the checkpoint left them; return its tick.
-
-    Before anything is resumed: the components, the tick, the rows' ticks and
-    shapes, and the parameters the restored FMU states hold, which must be the
-    ones this run set (an FMU state carries its parameters; a state from a run
-    with another mass would otherwise resume with that mass).
-    """
-    name = path  # as the user gave it: a base name alone may be any of their checkpoints
-    if list(saved.states) != list(system.slaves):
-        raise CosimError(f"{name}: the checkpoint holds components {list(saved.states)}, "
-                         f"the system has {list(system.slaves)}")
-    if saved.tick > stop_tick:
-        raise CosimError(f"{name}: the checkpoint is at t = {saved.tick * recorder.base_step:g} s, after this run's "
-                         f"stop time {stop_tick * recorder.base_step:g} s; give a stop time from there on")
-    if saved.tick < start_tick:
-        raise CosimError(f"{name}: tick {saved.tick} is outside the run's ticks {start_tick}..{stop_tick}")
-    try:
-        recorder.restore_rows(saved.rows, saved.tick)
-    except CosimError as error:
-        raise CosimError(f"{name}: {error}") from None
-    expected = _parameters(system)
-    restore(system, saved.states)
-    for component, values in _parameters(system).items():
-        for variable, value in values.items():
-            if value != expected[component][variable]:
-                raise CosimError(f"{name}: the FMU state of {component} holds {variable} = {value!r}, "
-                                 f"this run has {expected[component][variable]!r}")
-    for slave in system.slaves.values():
-        slave.time = saved.tick * recorder.base_step
-    return saved.tick

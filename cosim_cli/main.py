@@ -126,10 +126,10 @@ def run(arguments) -> None:
         for _, path in written[:3] + written[4:]:
             outputs.check_file(path, "--out")
         options = _run_options(arguments, out / f"{name}.csv")
-        simulation.check_paths([("SSP", ssp_path)] + [(f"--replace {component}", path)
-                                                      for component, path in options.replace], written,
-                               ("--checkpoint", options.checkpoint) if options.checkpoint else None,
-                               ("--resume", options.resume) if options.resume else None)
+        outputs.check_paths([("SSP", ssp_path)] + [(f"--replace {component}", path)
+                                                   for component, path in options.replace], written,
+                            ("--checkpoint", options.checkpoint) if options.checkpoint else None,
+                            ("--resume", options.resume) if options.resume else None)
         bar = _progress_bar(session.structure, options)
         with outputs.hold(out, "--out"):
             _run(arguments, options, name, out, session, identity, bar)
