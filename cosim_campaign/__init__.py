@@ -19,13 +19,15 @@ failed run (an FMU error, a dead worker) is recorded with its error and
 retried once.
 
 Modules, in the order a campaign flows through them: :mod:`.spec` (the file),
-:mod:`.seeds` (runs), :mod:`.backends` and :mod:`.execution` (running them),
-:mod:`.journal`, :mod:`.output`, :mod:`.summary`, :mod:`.plots`, and
-:mod:`.runner`, which ties them together.
+:mod:`.checks` and :mod:`.preflight` (the campaign against its limits and its
+SSP, before any run), :mod:`.seeds` (runs), :mod:`.backends` and
+:mod:`.execution` (running them), :mod:`.journal`, :mod:`.output`,
+:mod:`.summary`, :mod:`.plots`, and :mod:`.runner`, which ties them together.
 """
 from cosim.limits import MAX_RUNS
 
 from .backends import DaskBackend, LocalBackend
+from .checks import campaign_system, check_parameters, check_size
 from .execution import RunOutcome, execute_run
 from .journal import JOURNAL, read_journal
 from .metrics import compute_metrics, metric_unit
@@ -33,7 +35,7 @@ from .output import write_parquet
 from .preflight import preflight
 from .runner import CampaignResult, run_campaign
 from .seeds import RunSpec, run_specs
-from .spec import Campaign, campaign_system, check_parameters, check_size, load_campaign
+from .spec import Campaign, load_campaign
 from .summary import mean_interval, proportion_interval, summarize, summary_text
 
 __all__ = ["Campaign", "CampaignResult", "DaskBackend", "JOURNAL", "LocalBackend", "MAX_RUNS", "RunOutcome",

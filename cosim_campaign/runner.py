@@ -14,12 +14,13 @@ from cosim.errors import CosimError, os_errors
 from cosim.limits import MAX_RUNS
 
 from .backends import LocalBackend
+from .checks import check_parameters, check_size
 from .execution import RunOutcome
 from .journal import JOURNAL, Journal, read_journal
 from .output import make_table, table_columns, write_csv, write_parquet
 from .preflight import preflight
 from .seeds import RunSpec, run_specs
-from .spec import Campaign, check_parameters, check_size
+from .spec import Campaign
 from .summary import summarize
 
 __all__ = ['CampaignResult', 'run_campaign', 'written_files']
