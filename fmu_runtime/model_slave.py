@@ -57,8 +57,9 @@ def _tuple_getter(names: Tuple[str, ...]) -> Callable[[object], tuple]:
 class ModelSlave(Fmi2Slave):
     """A pythonfmu slave that wraps one plain-Python model object.
 
-    Subclasses set ``VARIABLES`` (their interface), ``INPUTS`` (the names
-    passed to ``model.step`` after time and step size) and implement
+    A subclass's docstring is its FMU's description; it sets ``VARIABLES``
+    (its interface), ``INPUTS`` (the names passed to ``model.step`` after
+    time and step size) and implements
     :meth:`make_model` (parameters by name -> model); the model has a
     ``step(time, step_size, *inputs)`` method, one attribute per output and
     calculated parameter, and ``get_state``/``set_state``.  The slave copies
@@ -81,6 +82,9 @@ class ModelSlave(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        # the modelDescription's description is the class's docstring, on one line (python -OO strips
+        # docstrings: a build there fails on the missing text, a run needs none)
+        cls.description = " ".join(cls.__doc__.split()) if cls.__doc__ else None
         cls.fmi_variables = native_table(cls.VARIABLES)
         cls._outputs = tuple(v.name for v in cls.VARIABLES if v.causality == "output")
         cls._calculated = tuple(v.name for v in cls.VARIABLES if v.causality == "calculatedParameter")

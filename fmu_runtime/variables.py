@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Callable, Optional, Tuple
 
 from .units import DISPLAY_UNIT
 
 __all__ = ["Variable", "boolean_output", "calculated_parameter", "integer_output", "native_table", "parameter",
-           "real_input", "real_output"]
+           "parameters_of", "real_input", "real_output"]
 
 # the numbering fmi2_python.c uses for kinds, causalities and variabilities
 KINDS = ("Real", "Integer", "Boolean")
@@ -111,6 +111,22 @@ def parameter(name, start, unit, description, kind="Real", min=None, max=None, v
     """A fixed parameter with an exact start value; ``min``, ``max`` and ``least_nonzero`` are its domain."""
     return Variable(name, kind, "parameter", variability, description, start, unit, "exact", min, max,
                     least_nonzero=least_nonzero)
+
+
+def parameters_of(defaults) -> Callable[..., Variable]:
+    """:func:`parameter` with each start value read off ``defaults``, a model's parameters, by the parameter's name.
+
+    ``declare = parameters_of(AutocollimatorParameters())`` and then
+    ``declare("focal_length", "m", "Focal length f of the objective lens [m]", min=1e-3, max=10.0)``:
+    the name is said once, so a parameter starts at its own default in the model; a name that is no
+    attribute of ``defaults`` is refused.
+    """
+    def declare(name, unit, description, **attributes) -> Variable:
+        if not hasattr(defaults, name):
+            raise ValueError(f"parameter {name}: {type(defaults).__name__} has no {name}")
+        return parameter(name, getattr(defaults, name), unit, description, **attributes)
+
+    return declare
 
 
 def calculated_parameter(name, unit, description):

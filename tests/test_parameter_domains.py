@@ -10,6 +10,7 @@ naming no variable); a value inside it initializes and steps with finite outputs
 own check in one line naming a variable.  A new parameter or input is covered by being declared.
 """
 import ctypes
+import dataclasses
 import json
 import math
 import re
@@ -21,15 +22,20 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
+from controller_fmu.design import ControllerDesign
 from controller_fmu.fmus.pointing_controller import PointingController
 from cosim.errors import CosimError
 from cosim.simulation import simulate
 from cosim_experiments.cases import experiment_cases
-from fmu_runtime.variables import Variable
+from fmu_runtime.variables import Variable, parameters_of
+from plant_fmu.autocollimator import AutocollimatorParameters
 from plant_fmu.fmus.air_bearing_vehicle import AirBearingVehicle
 from plant_fmu.fmus.autocollimator import Autocollimator
 from plant_fmu.fmus.orbital_subsatellite import OrbitalSubsatellite
 from plant_fmu.fmus.stepper_table import StepperTable
+from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters
+from plant_fmu.stepper import StepperTableParameters
+from plant_fmu.vehicle import AirBearingVehicleParameters
 
 from archive_edits import _members, _write_zip
 from cli_checks import _refused
@@ -46,6 +52,10 @@ UNBOUNDED_INPUTS = {("StepperTable", "command"), ("Autocollimator", "attitude"),
                     ("PointingController", "line_of_action_angle")}
 # a refusal at the set is a C comparison; a model built from the value (the controller's design) took a minute
 IMMEDIATE = 0.5  # s, a bound far above what a refusal takes (tens of microseconds) and far below the minute
+# each FMU's model takes its parameters as one of these (make_model)
+MODEL_PARAMETERS = {"AirBearingVehicle": AirBearingVehicleParameters, "OrbitalSubsatellite": OrbitalSubsatelliteParameters,
+                    "StepperTable": StepperTableParameters, "Autocollimator": AutocollimatorParameters,
+                    "PointingController": ControllerDesign}
 MODEL_MESSAGE = re.compile(r"^[^\n]*\b[a-z_]+\b[^\n]*$")
 
 
@@ -80,6 +90,23 @@ def test_a_declaration_whose_start_or_bounds_contradict_it_is_refused():
         Variable("mass", "Real", "parameter", "fixed", "", 0.0, "kg", "exact", 1e-3, 1e5)
     with pytest.raises(ValueError, match="variable mass: its min 10.0 is above its max 1.0"):
         Variable("mass", "Real", "parameter", "fixed", "", 5.0, "kg", "exact", 10.0, 1.0)
+
+
+def test_a_parameter_declared_from_a_models_defaults_starts_at_its_default_and_is_one_of_them():
+    declare = parameters_of(AutocollimatorParameters(focal_length=0.5))
+    assert declare("focal_length", "m", "Focal length [m]", min=1e-3, max=10.0) == \
+        Variable("focal_length", "Real", "parameter", "fixed", "Focal length [m]", 0.5, "m", "exact", 1e-3, 10.0)
+    with pytest.raises(ValueError, match="parameter focal_lenght: AutocollimatorParameters has no focal_lenght"):
+        declare("focal_lenght", "m", "Focal length [m]")
+
+
+@pytest.mark.parametrize("name", SLAVES)
+def test_every_fmu_declares_each_parameter_of_its_model_once_at_the_models_default(name):
+    # one left out would be no FMU parameter at all: the model would run at its default whatever the SSD binds
+    defaults = MODEL_PARAMETERS[name]()
+    declared = [v for v in SLAVES[name].VARIABLES if v.causality == "parameter"]
+    assert sorted(v.name for v in declared) == sorted(field.name for field in dataclasses.fields(defaults))
+    assert [v.start for v in declared] == [getattr(defaults, v.name) for v in declared]
 
 
 def _cases(path, logging_on):

@@ -1,18 +1,19 @@
 """FMU script of the PointingController: LQR with integral action and a Kalman mass-center estimator."""
 from fmu_runtime.model_slave import ModelSlave
-from fmu_runtime.variables import Variable, calculated_parameter, parameter, real_output
+from fmu_runtime.variables import Variable, calculated_parameter, parameters_of, real_output
 from controller_fmu.controller import MEASUREMENT_BOUND
 from controller_fmu.design import ControllerDesign
 from controller_fmu.sampled import SampledController, samples_before
 
 
-class PointingController(ModelSlave):
-    description = ("Sampled attitude controller of Kline-Schoder and Powell: discrete LQR on [q, dq/dt, e, r] "
-                   "with integral action, designed from the continuous cost by Van Loan's method, and a "
-                   "current Kalman estimator of [q, dq/dt, d] with mass-center estimation. "
-                   "Pure Python; the design runs once at initialization.")
+_parameter = parameters_of(ControllerDesign())  # each parameter starts at the model's default
 
-    _defaults = ControllerDesign()
+
+class PointingController(ModelSlave):
+    """Sampled attitude controller of Kline-Schoder and Powell: discrete LQR on [q, dq/dt, e, r] with integral
+    action, designed from the continuous cost by Van Loan's method, and a current Kalman estimator of [q, dq/dt,
+    d] with mass-center estimation. Pure Python; the design runs once at initialization."""
+
     # Domains (min, max): sampling from 100 Hz (a thousand times the loop's bandwidth of about 0.1 Hz; faster
     # sampling crowds the closed-loop poles at z = 1, where the design's Riccati iteration, which converges
     # linearly, needs 10^4 steps and more) to once in 100 s; a plant F0/I from 1e-6 to 1e3 1/(m.s2) (the
@@ -21,32 +22,32 @@ class PointingController(ModelSlave):
     # mode at z = 1 is all but absent from the cost, which a stabilizing design needs).  Outside, the design
     # takes a minute of Riccati iteration to fail (T = 5e-324 s), or overflows (T = 1e308 s).
     VARIABLES = (
-        parameter("sample_period", _defaults.sample_period, "s", "Sample period T; the controller samples at every nT inside a communication step, on the held input [s]",
-                  min=0.01, max=100.0),
-        parameter("tension_over_inertia", _defaults.tension_over_inertia, "1/(m.s2)", "F0/I of the design model, Eq. (1) [1/(m.s2)]",
-                  min=1e-6, max=1e3),
+        _parameter("sample_period", "s", "Sample period T; the controller samples at every nT inside a communication step, on the held input [s]",
+                   min=0.01, max=100.0),
+        _parameter("tension_over_inertia", "1/(m.s2)", "F0/I of the design model, Eq. (1) [1/(m.s2)]",
+                   min=1e-6, max=1e3),
         # 0 ignores the lag; a lag of under a nanosecond is none (and a subnormal one overflows 1/tau)
-        parameter("time_constant", _defaults.time_constant, "s", "Actuator lag tau of the design model, Eq. (2); 0 ignores it [s]",
-                  min=0.0, max=100.0, least_nonzero=1e-9),
-        parameter("weight_attitude", _defaults.weight_attitude, None, "State weight on q in the continuous cost [rad^-2]",
-                  min=0.0, max=1e6),
-        parameter("weight_rate", _defaults.weight_rate, None, "State weight on dq/dt [(rad/s)^-2]", min=0.0, max=1e6),
-        parameter("weight_integral", _defaults.weight_integral, None, "State weight on the integral e [(rad.s)^-2]",
-                  min=1e-3, max=1e6),
-        parameter("weight_attach_point", _defaults.weight_attach_point, None, "State weight on r [m^-2]",
-                  min=0.0, max=1e6),
-        parameter("control_weight", _defaults.control_weight, None, "Control weight B on r_d [m^-2]",
-                  min=0.0, max=1e6),
-        parameter("noise_ratio", _defaults.noise_ratio, None,
-                  "The paper's 'R/Q': process over measurement noise intensity of the estimator design "
-                  "(Qw/Rv; larger is a faster estimator)", min=1e-6, max=1e6),
-        parameter("estimate_cm", _defaults.estimate_cm, None, "Estimate the mass-center offset (G_d = [0 1 4]); "
-                  "false gives G_d = [0 1 0]", kind="Boolean"),
-        parameter("cm_noise_gain", _defaults.cm_noise_gain, None, "Third entry of G_d, the process noise on the mass-center state",
-                  min=-1e3, max=1e3),
-        parameter("attach_point_model", _defaults.attach_point_model, None,
-                  "Regulator's model of the attach point, Eq. (2): 0 the lag state (the printed roots), "
-                  "1 lagging within the sample and reset to the command at the next", kind="Integer", min=0, max=1),
+        _parameter("time_constant", "s", "Actuator lag tau of the design model, Eq. (2); 0 ignores it [s]",
+                   min=0.0, max=100.0, least_nonzero=1e-9),
+        _parameter("weight_attitude", None, "State weight on q in the continuous cost [rad^-2]",
+                   min=0.0, max=1e6),
+        _parameter("weight_rate", None, "State weight on dq/dt [(rad/s)^-2]", min=0.0, max=1e6),
+        _parameter("weight_integral", None, "State weight on the integral e [(rad.s)^-2]",
+                   min=1e-3, max=1e6),
+        _parameter("weight_attach_point", None, "State weight on r [m^-2]",
+                   min=0.0, max=1e6),
+        _parameter("control_weight", None, "Control weight B on r_d [m^-2]",
+                   min=0.0, max=1e6),
+        _parameter("noise_ratio", None,
+                   "The paper's 'R/Q': process over measurement noise intensity of the estimator design "
+                   "(Qw/Rv; larger is a faster estimator)", min=1e-6, max=1e6),
+        _parameter("estimate_cm", None, "Estimate the mass-center offset (G_d = [0 1 4]); "
+                   "false gives G_d = [0 1 0]", kind="Boolean"),
+        _parameter("cm_noise_gain", None, "Third entry of G_d, the process noise on the mass-center state",
+                   min=-1e3, max=1e3),
+        _parameter("attach_point_model", None,
+                   "Regulator's model of the attach point, Eq. (2): 0 the lag state (the printed roots), "
+                   "1 lagging within the sample and reset to the command at the next", kind="Integer", min=0, max=1),
         Variable("measurement", "Real", "input", "continuous", "Measured attitude y, an angle within [-pi, pi] [rad]",
                  0.0, "rad", min=-MEASUREMENT_BOUND, max=MEASUREMENT_BOUND),
         # initial_inputs=(): the outputs are zero and the gains come from the parameters until the first sample
@@ -65,9 +66,9 @@ class PointingController(ModelSlave):
         calculated_parameter("L2", "1/s", "Current-estimator gain of the rate [1/s]"),
         calculated_parameter("L3", "m/rad", "Current-estimator gain of the mass-center state d [m/rad]"),
         # last, so that the value references above stay those of the FMUs before them (issue 27, item 3)
-        parameter("gain_schedule", _defaults.gain_schedule, None, "Divide the command by cos(line_of_action_angle), "
-                  "the tension's moment arm per metre of table, capped at a gain of 20; false leaves it as designed",
-                  kind="Boolean"),
+        _parameter("gain_schedule", None, "Divide the command by cos(line_of_action_angle), "
+                   "the tension's moment arm per metre of table, capped at a gain of 20; false leaves it as designed",
+                   kind="Boolean"),
         Variable("line_of_action_angle", "Real", "input", "continuous", "Angle psi of the tether's line of action "
                  "across the table, any finite angle, read only with gain_schedule [rad]", 0.0, "rad"),
     )

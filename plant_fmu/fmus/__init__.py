@@ -1,5 +1,33 @@
-"""The plant models' FMU classes, and the bound on lengths they share."""
+"""The plant models' FMU classes, and what the two tethered bodies' interfaces share."""
+from typing import Callable, Dict
+
+from fmu_runtime.variables import Variable, boolean_output, real_input, real_output
+
+__all__ = ["LENGTH_ON_THE_VEHICLE", "tethered_body"]
 
 #: Lengths on the vehicle (its attach point, the mass-center offset, the attach arm, the table's travel) lie
 #: within +-LENGTH_ON_THE_VEHICLE m: no air-bearing vehicle or tethered subsatellite is 20 m across.
 LENGTH_ON_THE_VEHICLE = 10.0
+
+
+def tethered_body(parameter: Callable[..., Variable]) -> Dict[str, Variable]:
+    """The variables the air-bearing vehicle and the orbiting subsatellite declare alike, by name.
+
+    The two have one interface (the SSDs connect the table, the sensor and the controller to either the same
+    way); each FMU class lists its variables in its own order and takes these from here.  ``parameter`` is
+    the class's :func:`fmu_runtime.variables.parameters_of`, so each parameter starts at its own model's default.
+    """
+    variables = (
+        parameter("cm_offset", "m", "Offset c of the actual mass center from the assumed one, Eq. (6) [m]",
+                  min=-LENGTH_ON_THE_VEHICLE, max=LENGTH_ON_THE_VEHICLE),
+        parameter("disturbance_torque_psd", "N2.m2.s",
+                  "Spectral density of a white disturbance torque (0: none) [N2.m2.s]", min=0.0, max=1e3),
+        parameter("seed", None, "Seed of the disturbance-torque generator", kind="Integer", min=0, max=2**31 - 1),
+        parameter("max_step", "s", "Largest internal RK4 step [s]", min=1e-6, max=1e3),
+        real_input("attach_point", 0.0, "m", "Attach point r with respect to the assumed mass center [m]",
+                   min=-LENGTH_ON_THE_VEHICLE, max=LENGTH_ON_THE_VEHICLE),
+        real_output("tension", "N", "Tether tension [N]", min=0.0),
+        real_output("torque", "N.m", "Torque of the tether force about the mass center [N.m]"),
+        boolean_output("slack", "The tether is slack (zero tension)"),
+    )
+    return {variable.name: variable for variable in variables}

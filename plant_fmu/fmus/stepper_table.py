@@ -1,37 +1,38 @@
 """FMU script of the StepperTable: the positioning table that moves the tether attach point."""
 from fmu_runtime.model_slave import ModelSlave
-from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
+from fmu_runtime.variables import boolean_output, parameters_of, real_input, real_output
 from plant_fmu import stepper
 from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE
 
 
-class StepperTable(ModelSlave):
-    description = ("Stepper-motor positioning table: moves the tether attach point at constant slew speed "
-                   "toward the command (optionally with an acceleration limit), in steps of the resolution, within the "
-                   "travel limits; "
-                   "optionally the first-order lag tau*dr/dt + r = r_d of the paper's Eq. (2).")
+_parameter = parameters_of(stepper.StepperTableParameters())  # each parameter starts at the model's default
 
-    _defaults = stepper.StepperTableParameters()
+
+class StepperTable(ModelSlave):
+    """Stepper-motor positioning table: moves the tether attach point at constant slew speed toward the command
+    (optionally with an acceleration limit), in steps of the resolution, within the travel limits; optionally the
+    first-order lag tau*dr/dt + r = r_d of the paper's Eq. (2)."""
+
     # Domains (min, max): what a positioning table on the vehicle can be, each bound an order of magnitude or
     # more beyond any stage; a resolution of 5e-324 m or a travel of 1e200 m overflow the count of its steps.
     # Its travel is within the +-LENGTH_ON_THE_VEHICLE the vehicles' attach_point takes, so every position it reaches is one
     # they accept; its command is any finite length, since the table clips it to the travel (an event).
     VARIABLES = (
-        parameter("slew_speed", _defaults.slew_speed, "m/s", "Constant speed of the table while it moves [m/s]",
-                  min=1e-6, max=10.0),
+        _parameter("slew_speed", "m/s", "Constant speed of the table while it moves [m/s]",
+                   min=1e-6, max=10.0),
         # a ramp from none to a quarter of an hour: past it the table would not finish a move in a run
-        parameter("acceleration_time", _defaults.acceleration_time, "s",
-                  "Time to reach the slew speed from rest, the acceleration limit slew_speed/acceleration_time "
-                  "(0: unlimited) [s]", min=0.0, max=1e3),
-        parameter("resolution", _defaults.resolution, "m", "Step size of the table (0.0001 in) [m]",
-                  min=1e-9, max=10.0),
-        parameter("travel_limit", _defaults.travel_limit, "m", "Travel limit on each side of the assumed mass center [m]",
-                  min=1e-6, max=LENGTH_ON_THE_VEHICLE),
-        parameter("lag_model", _defaults.lag_model, None, "Replace the stepper by the first-order lag of Eq. (2)", kind="Boolean"),
-        parameter("time_constant", _defaults.time_constant, "s", "Time constant tau of the lag model [s]",
-                  min=1e-6, max=1e3),
-        parameter("initial_position", _defaults.initial_position, "m", "Attach point at the start [m]",
-                  min=-LENGTH_ON_THE_VEHICLE, max=LENGTH_ON_THE_VEHICLE),
+        _parameter("acceleration_time", "s",
+                   "Time to reach the slew speed from rest, the acceleration limit slew_speed/acceleration_time "
+                   "(0: unlimited) [s]", min=0.0, max=1e3),
+        _parameter("resolution", "m", "Step size of the table (0.0001 in) [m]",
+                   min=1e-9, max=10.0),
+        _parameter("travel_limit", "m", "Travel limit on each side of the assumed mass center [m]",
+                   min=1e-6, max=LENGTH_ON_THE_VEHICLE),
+        _parameter("lag_model", None, "Replace the stepper by the first-order lag of Eq. (2)", kind="Boolean"),
+        _parameter("time_constant", "s", "Time constant tau of the lag model [s]",
+                   min=1e-6, max=1e3),
+        _parameter("initial_position", "m", "Attach point at the start [m]",
+                   min=-LENGTH_ON_THE_VEHICLE, max=LENGTH_ON_THE_VEHICLE),
         real_input("command", 0.0, "m", "Commanded attach point r_d, held over the step [m]"),
         # initial_inputs=(): make_model builds the table from its parameters alone, so no output reads the command
         # before the first step

@@ -5,7 +5,7 @@ from probe_fmu.model import OUTPUTS, NullModel
 
 
 class BoundaryProbe(ModelSlave):
-    description = "A model that does nothing, behind eight Real inputs and eight Real outputs (tethered-pointing bench)."
+    """A model that does nothing, behind eight Real inputs and eight Real outputs (tethered-pointing bench)."""
 
     VARIABLES = tuple(real_input(f"u{i}", 0.0, None, f"Input {i}, unused") for i in range(8)) + tuple(
         real_output(name, None, f"Output {name[1]}, always 0") for name in OUTPUTS)
