@@ -1,4 +1,5 @@
 """The plant models' FMU classes, and what the two tethered bodies' interfaces share."""
+import math
 from typing import Callable, Dict
 
 from fmu_runtime.variables import Variable, boolean_output, real_input, real_output
@@ -10,12 +11,13 @@ __all__ = ["LENGTH_ON_THE_VEHICLE", "tethered_body"]
 LENGTH_ON_THE_VEHICLE = 10.0
 
 
-def tethered_body(parameter: Callable[..., Variable]) -> Dict[str, Variable]:
+def tethered_body(parameter: Callable[..., Variable], attitude: str, rate: str) -> Dict[str, Variable]:
     """The variables the air-bearing vehicle and the orbiting subsatellite declare alike, by name.
 
     The two have one interface (the SSDs connect the table, the sensor and the controller to either the same
     way); each FMU class lists its variables in its own order and takes these from here.  ``parameter`` is
-    the class's :func:`fmu_runtime.variables.parameters_of`, so each parameter starts at its own model's default.
+    the class's :func:`fmu_runtime.variables.parameters_of`, so each parameter starts at its own model's default;
+    ``attitude`` and ``rate`` are what the body calls its attitude and its rate, in the initial values' descriptions.
     """
     variables = (
         parameter("cm_offset", "m", "Offset c of the actual mass center from the assumed one, Eq. (6) [m]",
@@ -23,6 +25,9 @@ def tethered_body(parameter: Callable[..., Variable]) -> Dict[str, Variable]:
         parameter("disturbance_torque_psd", "N2.m2.s",
                   "Spectral density of a white disturbance torque (0: none) [N2.m2.s]", min=0.0, max=1e3),
         parameter("seed", None, "Seed of the disturbance-torque generator", kind="Integer", min=0, max=2**31 - 1),
+        # an attitude is an angle; no body on air pads or on a tether turns at 16 revolutions per second
+        parameter("initial_attitude", "rad", f"{attitude} at the start [rad]", min=-math.pi, max=math.pi),
+        parameter("initial_rate", "rad/s", f"{rate} at the start [rad/s]", min=-100.0, max=100.0),
         parameter("max_step", "s", "Largest internal RK4 step [s]", min=1e-6, max=1e3),
         real_input("attach_point", 0.0, "m", "Attach point r with respect to the assumed mass center [m]",
                    min=-LENGTH_ON_THE_VEHICLE, max=LENGTH_ON_THE_VEHICLE),

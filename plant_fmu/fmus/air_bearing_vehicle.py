@@ -8,7 +8,7 @@ from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE, tethered_body
 
 
 _parameter = parameters_of(vehicle.AirBearingVehicleParameters())  # each parameter starts at the model's default
-_body = tethered_body(_parameter)
+_body = tethered_body(_parameter, attitude="Attitude q", rate="Attitude rate")
 
 
 class AirBearingVehicle(ModelSlave):
@@ -47,11 +47,8 @@ class AirBearingVehicle(ModelSlave):
                    min=0.0, max=1e6),
         _body["disturbance_torque_psd"],
         _body["seed"],
-        # an attitude is an angle; no vehicle on air pads turns at 16 revolutions per second
-        _parameter("initial_attitude", "rad", "Attitude q at the start [rad]",
-                   min=-math.pi, max=math.pi),
-        _parameter("initial_rate", "rad/s", "Attitude rate at the start [rad/s]",
-                   min=-100.0, max=100.0),
+        _body["initial_attitude"],
+        _body["initial_rate"],
         _body["max_step"],
         _body["attach_point"],
         # attitude and rate start at their parameters; the other outputs follow the equilibrium the model places

@@ -9,7 +9,7 @@ from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE, tethered_body
 
 # each parameter starts at the model's default
 _parameter = parameters_of(orbital_parameters.OrbitalSubsatelliteParameters())
-_body = tethered_body(_parameter)
+_body = tethered_body(_parameter, attitude="Attitude error", rate="Rate of the attitude error")
 
 
 class OrbitalSubsatellite(ModelSlave):
@@ -62,12 +62,9 @@ class OrbitalSubsatellite(ModelSlave):
                    min=-1e3, max=1e3),
         _body["disturbance_torque_psd"],
         _body["seed"],
-        # an attitude is an angle, a libration within a quarter turn of the vertical (the model refuses pi/2: the
-        # tether would be horizontal); no subsatellite tumbles at 16 revolutions per second
-        _parameter("initial_attitude", "rad", "Attitude error at the start [rad]",
-                   min=-math.pi, max=math.pi),
-        _parameter("initial_rate", "rad/s", "Rate of the attitude error at the start [rad/s]",
-                   min=-100.0, max=100.0),
+        _body["initial_attitude"],
+        _body["initial_rate"],
+        # a libration within a quarter turn of the vertical (the model refuses pi/2: the tether would be horizontal)
         _parameter("initial_libration", "rad",
                    "Tether angle from the local vertical at the start [rad]", min=-math.pi / 2, max=math.pi / 2),
         _body["max_step"],
