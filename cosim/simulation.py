@@ -140,6 +140,12 @@ def simulate(ssp_path, options: Optional[RunOptions] = None, *, observers: Seque
     return _checked_run(None, as_path(ssp_path, "ssp_path", optional=False), options, observers)
 
 
+def _built(structure: ssp.SystemStructure, options: RunOptions, stop: float):
+    """The system of ``structure`` built with the run's parameters (:func:`cosim.system.build_system`)."""
+    return build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop,
+                        options.parameters_origin)
+
+
 class Session:
     """Runs of one SSP in one process: extracted once, on FMU instances reset (fmi2Reset) between runs.
 
@@ -185,8 +191,7 @@ class Session:
             self._discard()
         self._replaced = replaced
         if self._system is None:
-            self._system = build_system(structure, options.parameter_set, options.settings(), structure.start_time,
-                                        stop, options.parameters_origin)
+            self._system = _built(structure, options, stop)
         else:
             try:
                 reset_system(self._system, structure, options.parameter_set, options.settings(),
@@ -287,10 +292,8 @@ def _run(structure, ssp_path, options: RunOptions, saved, observers, session: Op
                                         structure.default_set)
     started = wallclock.perf_counter()
     try:
-        system = (build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop,
-                               options.parameters_origin)
-                  if session is None else session._prepared(structure, options, stop,
-                                                            tuple((r.component, r.sha256) for r in replaced)))
+        system = (_built(structure, options, stop) if session is None
+                  else session._prepared(structure, options, stop, tuple((r.component, r.sha256) for r in replaced)))
     except CosimError as error:
         raise _named(error, structure) from None
     system.log.extend(record for replacement in replaced for record in replacement.log())
