@@ -16,7 +16,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from . import outputs, systems
-from .errors import CosimError, os_errors
+from .errors import CosimError, counted, os_errors
 from .observers import Observer
 from .options import RunOptions, as_path, run_options
 from .ssp import suggest
@@ -130,7 +130,8 @@ class Result:
     parameters : dict
         Every parameter value the master applied (SSD bindings, parameter set, ``parameters``).
     configuration : dict
-        The arguments of the run: the ``.ssp``, parameter set, stop time, step, algorithm, outputs.
+        The arguments of the run: the ``.ssp``, the parameter set it ran (the SSD's default set by its name when
+        none was chosen), stop time, step, algorithm, outputs.
     events : list
         The changes of the SSD's Boolean connectors (a slack tether...).
     log : list
@@ -149,8 +150,10 @@ class Result:
         """One line (a failing test's traceback shows it), not the data: the system, the set and the span."""
         ssp, time = Path(str(self.configuration.get("ssp", "?"))).name, self.data["time"]
         span = f"{time[0]:g}-{time[-1]:g} s" if len(time) else "no rows"
-        return (f"<cosim.Result of {ssp}, parameter set {self.configuration.get('parameter_set') or '(the default)'}: {len(time)} rows "
-                f"{span}, {len(self.data.dtype.names) - 1} columns>")
+        parameter_set = self.configuration.get("parameter_set")  # a Result made by hand may not say
+        ran = f", parameter set {parameter_set}" if parameter_set else ""
+        return (f"<cosim.Result of {ssp}{ran}: {counted(len(time), 'row')} {span}, "
+                f"{counted(len(self.data.dtype.names) - 1, 'column')}>")
 
     @property
     def time(self) -> np.ndarray:
@@ -221,7 +224,7 @@ def simulate(ssp=None, options: Optional[RunOptions] = None, *, observers: Seque
     options = run_options(options, **changes)  # checked before anything is built
     ssp_path = system_path(ssp)
     raw: SimulationResult = _simulate(ssp_path, options, observers=observers)
-    configuration = {"ssp": str(ssp_path), "parameter_set": options.parameter_set,
+    configuration = {"ssp": str(ssp_path), "parameter_set": raw.parameter_set,
                      "parameters": dict(options.parameters), "stop_time": float(raw.data["time"][-1]),
                      "step_size": raw.step_size, "algorithm": raw.algorithm,
                      "outputs": list(options.outputs) if options.outputs is not None else None,

@@ -8,7 +8,7 @@ from contextlib import contextmanager
 from typing import Dict, Iterator, Optional, Sequence
 
 __all__ = ["CosimError", "CosimOSError", "CosimTypeError", "CosimWarning", "FmuError", "Interrupted",
-           "ReplacementError", "os_errors", "quoted"]
+           "ReplacementError", "counted", "os_errors", "quoted"]
 
 #: The errors of the environment (disk, device, permissions, resources): exit status 1, not the user's input's 2.
 ENVIRONMENT_ERRNOS = frozenset({errnos.ENOSPC, errnos.EDQUOT, errnos.EFBIG, errnos.EIO, errnos.EACCES, errnos.EPERM,
@@ -23,6 +23,11 @@ def quoted(name) -> str:
     unambiguous token and the message one line: ``quoted("a.b") == "'a.b'"``.
     """
     return repr(str(name))
+
+
+def counted(number: int, noun: str) -> str:
+    """A count as every message shows it, the noun in the plural but for one: ``counted(1, "run") == "1 run"``."""
+    return f"{number} {noun}" + ("" if number == 1 else "s")
 
 
 class CosimError(Exception):

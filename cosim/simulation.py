@@ -52,6 +52,7 @@ class SimulationResult:
     calculated_parameters: Dict[str, object] = field(default_factory=dict)  # e.g. a controller's gains
     step_time: float = 0.0  # of wall_time, the stepping loop alone (no setup, no results)
     resumed_at: Optional[float] = None  # the time of the checkpoint it resumed from: it stepped from there
+    parameter_set: str = ""  # the set it ran: the one chosen, or the name of the SSD's default set
 
 
 def _ticks(duration: float, step: float, what: str) -> int:
@@ -344,7 +345,8 @@ def _run(structure, ssp_path, options: RunOptions, saved, observers, session: Op
     return SimulationResult(data, system.parameters, step, options.algorithm,
                             wallclock.perf_counter() - started, log, events.events, recorder.written,
                             dict(system.calculated), execution.step_time,
-                            None if saved is None else first_tick * step)
+                            None if saved is None else first_tick * step,
+                            options.parameter_set or structure.default_set)
 
 
 _THREAD = threading.local()

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Iterator
 
 from cosim import outputs
+from cosim.errors import counted
 
 from .building import system
 from . import PROG
@@ -75,7 +76,7 @@ def campaign_command(arguments) -> int:
                                    retry_failed=arguments.retry_failed, max_runs=arguments.max_runs)
     failed = sum(1 for row in result.table if row["status"] != "ok")
     rate = f", {result.executed / result.elapsed:.2f} runs/s" if result.executed else ""
-    runs = f"{len(result.table)} run{'s' if len(result.table) != 1 else ''}"
+    runs = counted(len(result.table), "run")
     print(f"{runs}: {result.executed} ran now in {result.elapsed:.1f} s{rate}, "
           f"{len(result.table) - result.executed} from the journal, {failed} failed\n")
     print(campaign.summary_text(result.campaign, result.summary))

@@ -5,7 +5,7 @@ from pathlib import Path
 from typing import List
 
 from cosim import interruption, ssp, systems
-from cosim.errors import CosimError
+from cosim.errors import CosimError, counted
 from cosim.fmu_loader import load_fmu
 from cosim.instance import Slave
 from cosim.system import build_system
@@ -113,15 +113,15 @@ def validate(path) -> str:
             finally:
                 slave.terminate()
             return (f"{path.name}: valid FMI {description.fmiVersion} co-simulation FMU "
-                    f"({len(description.modelVariables)} variables); it initializes with its start values")
+                    f"({counted(len(description.modelVariables), 'variable')}); it initializes with its start values")
         if kind == "campaign":
             import cosim_campaign as campaign
 
             plan = campaign.load_campaign(path)
             ssp_path = campaign.campaign_system(plan, system)
             checked = campaign.preflight(campaign.check_parameters(plan, ssp_path), ssp_path)
-            return (f"{path.name}: valid campaign, {len(checked.points) * checked.runs} runs "
-                    f"({len(checked.points)} grid points x {checked.runs}); every value checked by the FMUs")
+            return (f"{path.name}: valid campaign, {counted(len(checked.points) * checked.runs, 'run')} "
+                    f"({counted(len(checked.points), 'grid point')} x {checked.runs}); every value checked by the FMUs")
         structure = ssp.load(path)
         try:
             for parameter_set in [None, *structure.parameter_sets]:
@@ -130,7 +130,7 @@ def validate(path) -> str:
                 except CosimError as error:
                     where = f"parameter set '{parameter_set}'" if parameter_set else "its default parameters"
                     raise CosimError(f"{path.name}: with {where}: {error}") from None
-            return (f"{path.name}: valid SSP {structure.version}, {len(structure.components)} components; it "
+            return (f"{path.name}: valid SSP {structure.version}, {counted(len(structure.components), 'component')}; it "
                     f"initializes with its default parameters and with each parameter set ({', '.join(structure.parameter_sets) or 'none'})")
         finally:
             structure.close()

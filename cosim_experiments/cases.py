@@ -81,6 +81,12 @@ def _fine_pointing(*settings: str, noisy: bool = True) -> Case:
     return Case("fine_pointing", tuple(settings), noisy)
 
 
+def _swept(cases: Dict[str, Case], variable: str, value: float, nominal: float) -> Case:
+    """One value of a swept controller parameter: at its nominal value Fig. 9's case itself (one run for both rows),
+    else fine pointing with that value."""
+    return cases["fig9"] if value == nominal else _fine_pointing(f"controller.{variable}={value:g}")
+
+
 def experiment_cases(experiments: Sequence[str] = EXPERIMENTS) -> Dict[str, Case]:
     """The closed-loop cases of the chosen experiments, by key ``experiment/row``."""
     cases: Dict[str, Case] = {}
@@ -96,17 +102,14 @@ def experiment_cases(experiments: Sequence[str] = EXPERIMENTS) -> Dict[str, Case
                                                              noisy=False)
     if "table1" in experiments:
         for ratio in paper.TABLE1:
-            cases[f"table1/{ratio:g}"] = (cases["fig9"] if ratio == NOMINAL_RATIO
-                                          else _fine_pointing(f"controller.noise_ratio={ratio:g}"))
+            cases[f"table1/{ratio:g}"] = _swept(cases, "noise_ratio", ratio, NOMINAL_RATIO)
         # each row without noise: its noise-free part, to carry the row to the fitted noise (noise_fit.scaled_rms)
         for ratio in paper.TABLE1:
-            cases[f"noise_off/table1/{ratio:g}"] = _fine_pointing(
-                *([] if ratio == NOMINAL_RATIO else [f"controller.noise_ratio={ratio:g}"]), "sensor.noise_rms=0",
-                noisy=False)
+            cases[f"noise_off/table1/{ratio:g}"] = _fine_pointing(*cases[f"table1/{ratio:g}"].settings,
+                                                                  "sensor.noise_rms=0", noisy=False)
     if "table2" in experiments:
         for tau in paper.TABLE2:
-            cases[f"table2/{tau:g}"] = (cases["fig9"] if tau == NOMINAL_TIME_CONSTANT
-                                        else _fine_pointing(f"controller.time_constant={tau:g}"))
+            cases[f"table2/{tau:g}"] = _swept(cases, "time_constant", tau, NOMINAL_TIME_CONSTANT)
         # the second reading of the design model; tau = 0 has no attach-point state, so one design
         for tau in paper.TABLE2:
             cases[f"table2_reset/{tau:g}"] = (cases["table2/0"] if tau == 0 else _fine_pointing(

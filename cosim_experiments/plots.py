@@ -11,7 +11,7 @@ matplotlib.use("Agg")  # files only: no display on build machines
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from cosim_metrics.pointing import ARCSEC, attitude_psd, controller_samples  # noqa: E402
+from cosim_metrics.pointing import ARCSEC, attitude_psd, controller_samples, rms  # noqa: E402
 
 from matplotlib.ticker import NullFormatter, ScalarFormatter  # noqa: E402
 
@@ -26,6 +26,9 @@ PAPER = dict(color="black", ls="--", lw=1.2)  # the paper's values, on every fig
 SIMULATED = dict(color="tab:red", ls="-.", lw=1.4)  # the campaign's statistic, where a figure shows one seed
 _DATA = dict(lw=0.6, alpha=0.7)  # a seed's time history under reference lines
 _STEADY = 20.0  # s: the start of the paper's Fig. 9 windows, where the zoomed panels begin
+_LATE, _END = 200.0, 500.0  # s: the paper's window of m (Figs. 9 and 10) and of Fig. 10's q_bar
+#: What the horizontal lines of a panel are, in its axis label: the paper's and the simulation's the same statistic
+_RMS, _MEAN_SD = "lines: ±rms", "lines: mean, ±1 sd"
 
 
 class _OwnRms:
@@ -76,19 +79,25 @@ def fine_pointing_figure(data, path, sample_period: float = 0.5, title: str = "F
 
     The left panels show the start (whole scale), the right the steady
     state from 20 s; the values of the paper's ``reference`` (``"Fig. 9"``,
-    ``"Fig. 10"``, or None: none) are black dashed lines or stars.  Fig. 9's
-    rms lines are centred on 0 as the paper's; otherwise q_bar's are its mean
-    ± its standard deviation (Fig. 10 is biased), over 200-500 s for Fig. 10.
+    ``"Fig. 10"``, or None: none) are black dashed lines or stars.  Where a
+    panel draws the paper's statistic, the simulation's is the same one, and
+    the axis label says which: Fig. 9's q_bar and m, and Fig. 10's m (whose
+    mean the paper does not print), as ±rms about 0 (a level of the
+    magnitude); Fig. 10's q_bar as its mean and ±1 standard deviation about
+    it, sqrt(rms² - mean²) for the paper (it is biased); a run that is no
+    experiment as mean ± standard deviation.  m(n) = y(n) - q_bar(n), the
+    paper's "q(n) - q_bar(n)" with q(n) its measured attitude: same sign.
     ``design`` (:func:`~cosim_experiments.analysis.design_analysis`)
     and ``mass_spring`` (:func:`~cosim_experiments.mass_spring.mass_spring_analysis`)
     add the design loop's response and the linear loop's PSD; ``qbar_rms``,
     ``m_rms`` are statistics over seeds (default: this run's own rms); ``label`` names the run.
     """
     samples = controller_samples(data, sample_period)
-    if qbar_rms is None or m_rms is None:
-        steady, late = samples.time >= _STEADY, samples.time >= 200.0
-        qbar_rms = _OwnRms(float(np.sqrt(np.mean(samples.attitude_prior[steady] ** 2))) / ARCSEC)
-        m_rms = _OwnRms(float(np.sqrt(np.mean(samples.innovation[late] ** 2))) / ARCSEC if np.any(late) else np.nan)
+    end = float(data["time"][-1])
+    if qbar_rms is None or m_rms is None:  # over the paper's windows, 20-500 s and 200-500 s
+        steady, late = _within(samples.time, _STEADY), _within(samples.time, _LATE)
+        qbar_rms = _OwnRms(rms(samples.attitude_prior[steady]) / ARCSEC)
+        m_rms = _OwnRms(rms(samples.innovation[late]) / ARCSEC if np.any(late) else np.nan)
     figure, axes = _figure(3, 2, 12, 12)
     (a, b), (c, d), (e, f) = axes
     early, late = samples.time <= 60.0, samples.time >= _STEADY
@@ -113,20 +122,18 @@ def fine_pointing_figure(data, path, sample_period: float = 0.5, title: str = "F
     if fig9:
         for sign in (1, -1):
             b.axhline(sign * paper.FINE_POINTING["qbar_rms_20_500"], **PAPER,
-                      label="paper: ±0.60 rms, 20-500 s" if sign > 0 else None)
+                      label=f"paper: ±{paper.FINE_POINTING['qbar_rms_20_500']:g} rms, 20-500 s" if sign > 0 else None)
             b.axhline(sign * qbar_rms.mean, **SIMULATED,
                       label=f"simulation: ±{qbar_rms.mean:.2f} rms ({_seeds(qbar_rms)})" if sign > 0 else None)
     else:
-        start = 200.0 if reference == "Fig. 10" else _STEADY
-        shown = (samples.time >= start) & (samples.time <= 500.0)
+        start = _LATE if reference == "Fig. 10" else _STEADY
         if reference == "Fig. 10":
-            mean, rms = paper.NO_CM_ESTIMATION["qbar_mean"], paper.NO_CM_ESTIMATION["qbar_rms"]
-            _band(b, mean, np.sqrt(rms ** 2 - mean ** 2), PAPER, f"paper: mean {mean:g}, rms {rms:g}, 200-500 s")
-        if np.any(shown):
-            mean, deviation = float(np.mean(qbar[shown])), float(np.std(qbar[shown]))
-            _band(b, mean, deviation, SIMULATED, f"simulation: mean {mean:.2f} ± {deviation:.2f}, "
-                                                 f"{start:g}-{min(500.0, float(data['time'][-1])):g} s")
-    b.set(xlabel="time [s]", ylabel="q_bar(n) [arcsec]", title="b) q_bar from 20 s (steady state)")
+            mean, level = paper.NO_CM_ESTIMATION["qbar_mean"], paper.NO_CM_ESTIMATION["qbar_rms"]
+            _band(b, mean, np.sqrt(level ** 2 - mean ** 2), PAPER,
+                  f"paper: mean {mean:g} ± {np.sqrt(level ** 2 - mean ** 2):.2f} (rms {level:g}), 200-500 s")
+        _simulated_band(b, samples.time, qbar, start, end)
+    b.set(xlabel="time [s]", ylabel=f"q_bar(n) [arcsec]; {_RMS if fig9 else _MEAN_SD}",
+          title="b) q_bar from 20 s (steady state)")
     _legend_below(b)
     position = data["table.position"] * 1000.0
     start = data["time"] <= 60.0
@@ -144,25 +151,20 @@ def fine_pointing_figure(data, path, sample_period: float = 0.5, title: str = "F
     _legend_below(d)
     innovation = samples.innovation / ARCSEC
     e.plot(samples.time, innovation, **_DATA, label=label)
-    window = np.array([200.0, min(500.0, float(samples.time[-1]))])
-    if fig9:
+    window = np.array([_LATE, min(_END, float(samples.time[-1]))])
+    # the paper prints m's rms (Fig. 10: and no mean): the paper and the run both as ±rms, a level of |m|
+    m_printed = {"Fig. 9": paper.FINE_POINTING["m_rms_200_500"], "Fig. 10": paper.NO_CM_ESTIMATION["m_rms"]}.get(
+        reference)
+    if m_printed is not None:
         for sign in (1, -1):
-            e.plot(window, sign * paper.FINE_POINTING["m_rms_200_500"] * np.ones(2), **PAPER,
-                   label="paper: ±0.75 rms, 200-500 s" if sign > 0 else None)
+            e.plot(window, sign * m_printed * np.ones(2), **PAPER,
+                   label=f"paper: ±{m_printed:g} rms, 200-500 s" if sign > 0 else None)
             e.plot(window, sign * m_rms.mean * np.ones(2), **SIMULATED,
-                   label=f"simulation: ±{m_rms.mean:.2f} rms" if sign > 0 else None)
+                   label=f"simulation: ±{m_rms.mean:.2f} rms ({_seeds(m_rms)})" if sign > 0 else None)
     else:
-        if reference == "Fig. 10":
-            for sign in (1, -1):  # the paper prints m's rms alone, not its mean: a level of |m|
-                e.plot(window, sign * paper.NO_CM_ESTIMATION["m_rms"] * np.ones(2), **PAPER,
-                       label=f"paper: rms {paper.NO_CM_ESTIMATION['m_rms']:g} (mean not printed), 200-500 s"
-                       if sign > 0 else None)
-        shown = (samples.time >= 200.0) & (samples.time <= 500.0)
-        if np.any(shown):
-            mean, deviation = float(np.mean(innovation[shown])), float(np.std(innovation[shown]))
-            _band(e, mean, deviation, SIMULATED, f"simulation: mean {mean:.2f} ± {deviation:.2f}, "
-                                                 f"200-{min(500.0, float(data['time'][-1])):g} s")
-    e.set(xlabel="time [s]", ylabel="m(n) [arcsec]", title="e) m(n) = y(n) - q_bar(n)")
+        _simulated_band(e, samples.time, innovation, _LATE, end)
+    e.set(xlabel="time [s]", ylabel=f"m(n) [arcsec]; {_MEAN_SD if m_printed is None else _RMS}",
+          title="e) m(n) = y(n) - q_bar(n), the paper's q(n) - q_bar(n)")
     _legend_below(e)
     frequency, density = attitude_psd(samples)
     f.loglog(frequency[1:], density[1:], lw=0.9, label=f"{label} (Welch)")
@@ -182,6 +184,20 @@ def fine_pointing_figure(data, path, sample_period: float = 0.5, title: str = "F
         axis.grid(True, alpha=0.3)
     figure.suptitle(title)
     return _save(figure, path)
+
+
+def _within(time: np.ndarray, start: float) -> np.ndarray:
+    """The instants from ``start`` to the end of the paper's windows, 500 s."""
+    return (time >= start) & (time <= _END)
+
+
+def _simulated_band(axis, time: np.ndarray, values: np.ndarray, start: float, end: float) -> None:
+    """The run's mean and ±1 standard deviation of ``values`` from ``start`` to 500 s (or the run's ``end``)."""
+    shown = _within(time, start)
+    if np.any(shown):
+        mean, deviation = float(np.mean(values[shown])), float(np.std(values[shown]))
+        _band(axis, mean, deviation, SIMULATED, f"simulation: mean {mean:.2f} ± {deviation:.2f}, "
+                                                f"{start:g}-{min(_END, end):g} s")
 
 
 def _band(axis, mean: float, deviation: float, style: dict, label: str) -> None:

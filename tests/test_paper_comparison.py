@@ -124,3 +124,61 @@ def test_a_figure_draws_the_papers_values_only_for_its_experiment(ssp_path, tmp_
     # the simulation's band is centred on its biased mean (about -3.3 arcsec), not on 0
     (mean,) = [line[0][0] for line in fig10[1] if line[3].startswith("simulation: mean")]
     assert mean == pytest.approx(-3.26, abs=0.2)
+
+
+def _biased_run(m_bias):
+    """500 s at 0.05 s whose m(n) sits at ``m_bias`` arcsec with 1 arcsec of noise and q_bar at minus it."""
+    import numpy as np
+
+    time = np.arange(10001) * 0.05
+    noise = np.random.default_rng(1).normal(0.0, 1.0, len(time))
+    columns = {"time": time, "controller.attitude_prior": -(m_bias + 0.5 * noise) * plots.ARCSEC,
+               "controller.innovation": (m_bias + noise) * plots.ARCSEC, "vehicle.attitude": 0.0 * time,
+               "table.position": -0.4e-3 + 0.0 * time, "controller.command": 0.0 * time,
+               "controller.cm_estimate": 0.0 * time}
+    data = np.zeros(len(time), dtype=[(name, float) for name in columns])
+    for name, values in columns.items():
+        data[name] = values
+    return data
+
+
+def _panel(monkeypatch, data, reference, letter):
+    import matplotlib.pyplot as plt
+
+    kept = []
+    monkeypatch.setattr(plots, "_save", lambda figure, path: kept.append(figure))
+    plots.fine_pointing_figure(data, "unused.png", reference=reference)
+    (axis,) = [axis for axis in kept[0].axes if axis.get_title().startswith(f"{letter})")]
+    lines = {line.get_label(): line for line in axis.get_lines()}
+    levels = sorted({float(line.get_ydata()[0]) for line in axis.get_lines()[1:]})
+    ylabel = axis.get_ylabel()
+    plt.close(kept[0])
+    return lines, levels, ylabel
+
+
+def test_fig_10s_panels_draw_the_paper_and_the_run_as_one_statistic_named_in_the_axis_label(monkeypatch):
+    # panel e drew the paper's m as ±rms about 0 and the run's as mean ± sd about its bias, with nothing saying so
+    import numpy as np
+
+    data = _biased_run(3.26)
+    samples = plots.controller_samples(data, 0.5)
+    late = (samples.time >= 200.0) & (samples.time <= 500.0)
+    m = samples.innovation[late] / plots.ARCSEC
+    lines, levels, ylabel = _panel(monkeypatch, data, "Fig. 10", "e")
+    assert ylabel == "m(n) [arcsec]; lines: ±rms"
+    run, printed = float(np.sqrt(np.mean(m ** 2))), paper.NO_CM_ESTIMATION["m_rms"]
+    assert levels == pytest.approx([-run, -printed, printed, run])  # both centred on 0, the rms the paper prints
+    assert f"paper: ±{printed:g} rms, 200-500 s" in lines and f"simulation: ±{run:.2f} rms (this run)" in lines
+    # q_bar: the paper prints its mean and rms; both drawn as mean ± sd, the paper's sd sqrt(rms² - mean²)
+    lines, levels, ylabel = _panel(monkeypatch, data, "Fig. 10", "b")
+    assert ylabel == "q_bar(n) [arcsec]; lines: mean, ±1 sd"
+    mean, level = paper.NO_CM_ESTIMATION["qbar_mean"], paper.NO_CM_ESTIMATION["qbar_rms"]
+    deviation = np.sqrt(level ** 2 - mean ** 2)
+    q = samples.attitude_prior[late] / plots.ARCSEC
+    assert levels == pytest.approx(sorted([mean - deviation, mean, mean + deviation,
+                                           q.mean() - q.std(), q.mean(), q.mean() + q.std()]))
+    # Fig. 9 prints rms alone for both; a run that is no experiment gets its mean ± sd, and no paper line
+    assert _panel(monkeypatch, data, "Fig. 9", "b")[2] == "q_bar(n) [arcsec]; lines: ±rms"
+    lines, levels, ylabel = _panel(monkeypatch, data, None, "e")
+    assert ylabel == "m(n) [arcsec]; lines: mean, ±1 sd" and not any(label.startswith("paper") for label in lines)
+    assert levels == pytest.approx([m.mean() - m.std(), m.mean(), m.mean() + m.std()])

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import cosim
+from cosim import ssp
 from cosim_pytest.requirements import RequirementError, assert_below, assert_rms_below
 from cosim_pytest.units import column_units
 
@@ -158,11 +159,15 @@ def test_a_refused_replacement_in_cosim_run_shows_the_test_line_and_the_message_
     assert "replacement.py" not in text and "simulation.py" not in text and "api.py" not in text, text
 
 
-def test_a_results_repr_says_a_run_of_the_default_set_is_one_not_none(ssp_path):
-    # `parameter set None` read as a run of no parameters at all
-    result = _result(ssp_path)
-    result.configuration["parameter_set"] = None
-    assert "parameter set (the default): 11 rows" in repr(result) and "None" not in repr(result)
+def test_a_results_repr_names_the_default_set_it_ran(ssp_path):
+    # `parameter set None` read as a run of no parameters at all, then `(the default)` hid which set that was
+    result = cosim.simulate(ssp_path, stop_time=0.5, outputs=["vehicle.attitude"])
+    assert result.configuration["parameter_set"] == ssp.load(ssp_path).default_set == "fine_pointing"
+    assert repr(result) == "<cosim.Result of tethered_pointing.ssp, parameter set fine_pointing: 11 rows 0-0.5 s, 1 column>"
+    chosen = cosim.simulate(ssp_path, parameter_set="no_cm_estimation", stop_time=0.5, outputs=["vehicle.attitude"])
+    assert "parameter set no_cm_estimation: 11 rows" in repr(chosen)
+    result.configuration["parameter_set"] = None  # a Result made by hand that does not say: no clause, no "None"
+    assert repr(result) == "<cosim.Result of tethered_pointing.ssp: 11 rows 0-0.5 s, 1 column>"
 
 
 def test_a_refused_argument_of_cosim_run_is_the_tests_line_and_one_message(pytester, ssp_path):

@@ -84,7 +84,7 @@ def test_a_campaign_file_names_a_system(built_here, tmp_path, capsys):
     path = tmp_path / "c.toml"
     path.write_text("[campaign]\nssp = 'kite_orbit'\nseed = 1\nstop_time = 2.0\nmetrics = ['qbar_rms_0_2']\n")
     assert cli.main(["validate", str(path)]) == 0
-    assert capsys.readouterr().out == "c.toml: valid campaign, 1 runs (1 grid points x 1); every value checked by the FMUs\n"
+    assert capsys.readouterr().out == "c.toml: valid campaign, 1 run (1 grid point x 1); every value checked by the FMUs\n"
 
 
 def test_a_campaign_files_misspelt_system_is_refused_naming_the_file(built_here, tmp_path, capsys):
