@@ -3,7 +3,8 @@
 A Sphinx extension (``docs/conf.py`` loads it): the CLI reference from the
 argument parser, the campaign-file reference from the tables that check a
 campaign file, the FMUs' variables from their declarations, the paper rows
-from ``reports/paper_comparison.json`` and the performance rows from
+from ``reports/paper_comparison.json``, the findings' headlines and the KITE
+section's tables from ``reports/REPORT.md`` and the performance rows from
 ``bench/*.json``.  Each page is one function returning reStructuredText, so a
 test can read it without building the docs.
 """
@@ -17,8 +18,11 @@ from typing import Dict, Sequence
 
 ROOT = Path(__file__).resolve().parent.parent
 
-__all__ = ["PAGES", "campaign_reference", "cli_reference", "list_table", "paper_rows", "performance_rows",
-           "substitutions", "variables", "setup"]
+__all__ = ["PAGES", "REPORT", "campaign_reference", "cli_reference", "findings", "kite_tables", "list_table",
+           "paper_rows", "performance_rows", "report_section", "substitutions", "variables", "setup"]
+
+#: The committed report, which the paper page links and takes its findings and KITE tables from.
+REPORT = ROOT / "reports" / "REPORT.md"
 
 _WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
 
@@ -28,36 +32,67 @@ def _escape(text: str) -> str:
     return re.sub(r"([\\*`|_])", r"\\\1", text)
 
 
-def list_table(lines: Sequence[str]) -> str:
-    """A Markdown table (``| a | b |`` lines, the second the rule) as a reStructuredText list-table.
+def _inline(text: str) -> str:
+    """Markdown inline text as reStructuredText: a link ``[text](target)`` to an absolute ``target`` stays a link,
+    to a path of the checkout (or an anchor) becomes its bare text (the docs are read apart from it);
+    ``**x**`` is strong and ```x``` literal; the rest is shown as it is."""
+    parts = re.split(r"(`[^`]+`|\*\*[^*]+\*\*|\[[^\]]+\]\([^)]+\))", text)
+    out = []
+    for part in parts:
+        if part.startswith("`") and part.endswith("`"):
+            out.append(f"``{part[1:-1]}``")
+        elif part.startswith("**") and part.endswith("**"):
+            out.append(f"**{part[2:-2]}**")
+        elif part.startswith("["):
+            label, target = re.fullmatch(r"\[([^\]]+)\]\(([^)]+)\)", part).groups()
+            out.append(f"`{_escape(label)} <{target}>`__" if "://" in target else _escape(label))
+        else:
+            out.append(_escape(part))
+    return " ".join(piece for piece in "".join(out).split())
 
-    A Markdown link ``[text](target)`` becomes a link to an absolute ``target`` and the bare text for a
-    path of the checkout (the docs are read apart from it); ``**x**`` is strong and ```x``` literal.
-    """
+
+def list_table(lines: Sequence[str]) -> str:
+    """A Markdown table (``| a | b |`` lines, the second the rule) as a reStructuredText list-table, each cell's
+    inline markup as :func:`_inline` converts it."""
     rows = [[cell.strip() for cell in line.strip().strip("|").split("|")] for line in lines]
     header, body = rows[0], rows[2:]
-
-    def cell(text: str) -> str:
-        parts = re.split(r"(`[^`]+`|\*\*[^*]+\*\*|\[[^\]]+\]\([^)]+\))", text)
-        out = []
-        for part in parts:
-            if part.startswith("`") and part.endswith("`"):
-                out.append(f"``{part[1:-1]}``")
-            elif part.startswith("**") and part.endswith("**"):
-                out.append(f"**{part[2:-2]}**")
-            elif part.startswith("["):
-                label, target = re.fullmatch(r"\[([^\]]+)\]\(([^)]+)\)", part).groups()
-                out.append(f"`{_escape(label)} <{target}>`__" if "://" in target else _escape(label))
-            else:
-                out.append(_escape(part))
-        text = " ".join(piece for piece in "".join(out).split())
-        return text or "\\ "
-
     table = [".. list-table::", "   :header-rows: 1", ""]
     for row in [header] + body:
-        table.append(f"   * - {cell(row[0])}")
-        table += [f"     - {cell(value)}" for value in row[1:]]
+        table.append(f"   * - {_inline(row[0]) or chr(92) + ' '}")
+        table += [f"     - {_inline(value) or chr(92) + ' '}" for value in row[1:]]
     return "\n".join(table) + "\n"
+
+
+def report_section(heading: str, report: str) -> str:
+    """The section of the Markdown ``report`` whose ``## `` heading contains ``heading``, up to the next one."""
+    sections = re.split(r"^(?=## )", report, flags=re.M)
+    found = [section for section in sections if section.startswith("## ") and heading in section.splitlines()[0]]
+    if len(found) != 1:
+        raise ValueError(f"{REPORT.name}: {len(found)} sections headed '... {heading} ...', expected one")
+    return found[0]
+
+
+def findings(report: str) -> str:
+    """Each finding of the report (``<a id="fN"></a>**FN. headline**``) as a list item of its number and headline."""
+    found = re.findall(r'<a id="f\d+"></a>\*\*(F\d+)\. ([^*]+)\*\*', report_section("Findings", report))
+    if not found:
+        raise ValueError(f"{REPORT.name}: no finding in its Findings section")
+    return "".join(f"- **{number}.** {_inline(headline)}\n" for number, headline in found)
+
+
+def kite_tables(report: str) -> str:
+    """Every table of the report's KITE section, in its order."""
+    lines = report_section("KITE", report).splitlines()
+    tables, current = [], []
+    for line in lines + [""]:
+        if line.startswith("|"):
+            current.append(line)
+        elif current:
+            tables.append(list_table(current))
+            current = []
+    if not tables:
+        raise ValueError(f"{REPORT.name}: no table in its KITE section")
+    return "\n".join(tables)
 
 
 def _subcommands(parser: argparse.ArgumentParser) -> Dict[str, argparse.ArgumentParser]:
@@ -152,6 +187,10 @@ def performance_rows() -> str:
     return list_table(bench_readme.rows(runs))
 
 
+def _report_page(page):
+    return lambda: page(REPORT.read_text(encoding="utf-8"))
+
+
 def _campaign_runs(name: str) -> int:
     from cosim_campaign.spec import load_campaign
 
@@ -167,13 +206,17 @@ def substitutions() -> Dict[str, str]:
     from cosim_build.builder import FMU_SOURCES
     from cosim_campaign.spec import load_campaign
     from cosim_experiments.cases import DEFAULT_SEEDS, experiment_cases
+    from cosim_experiments.records import TOLERANCE
+    from plant_fmu.orbital_parameters import KITE_ALTITUDE, KITE_TETHER_LENGTH
 
     requires = _re.search(r'requires-python = ">=([0-9.]+)"', (ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     return {"fmu_count": _WORDS[len(FMU_SOURCES)].capitalize(), "fmus": _WORDS[len(FMU_SOURCES)],
             "python": requires.group(1), "max_steps": f"{MAX_STEPS:,}", "max_runs": f"{MAX_RUNS:,}",
             "seeds": str(DEFAULT_SEEDS), "cases": str(len(experiment_cases())),
             "misalignment_runs": str(_campaign_runs("misalignment.toml")),
-            "kite_runs": str(load_campaign(ROOT / "examples" / "kite_robustness.toml").runs)}
+            "kite_runs": str(load_campaign(ROOT / "examples" / "kite_robustness.toml").runs),
+            "tolerance": f"{TOLERANCE:.0%}".replace("%", " %"),
+            "kite_tether": f"{KITE_TETHER_LENGTH / 1e3:g} km", "kite_altitude": f"{KITE_ALTITUDE / 1e3:g} km"}
 
 
 def _cli() -> str:
@@ -184,7 +227,8 @@ def _cli() -> str:
 
 #: The generated files, under ``docs/_generated/``, and what writes each.
 PAGES = {"cli.rst": _cli, "campaign_keys.rst": campaign_reference, "variables.rst": variables,
-         "paper_rows.rst": paper_rows, "performance_rows.rst": performance_rows}
+         "paper_rows.rst": paper_rows, "findings.rst": _report_page(findings),
+         "kite_tables.rst": _report_page(kite_tables), "performance_rows.rst": performance_rows}
 
 
 def _write(app) -> None:

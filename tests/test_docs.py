@@ -16,9 +16,20 @@ sys.path.insert(0, str(ROOT / "docs"))
 import generated  # noqa: E402  (docs/generated.py, the docs' own extension)
 
 
+def _extra_with(package: str) -> str:
+    """The optional-dependency extra of pyproject.toml that installs ``package``."""
+    extras = (ROOT / "pyproject.toml").read_text().split("[project.optional-dependencies]")[1].split("\n[")[0]
+    found = [name for name, body in re.findall(r"^(\w+) = \[(.*?)\]$", extras, re.M | re.S) if f'"{package}' in body]
+    assert found, f"no extra of pyproject.toml installs {package}"
+    return found[0]
+
+
 @pytest.mark.slow
 def test_the_sphinx_docs_build_without_a_warning_and_list_every_variable(tmp_path):
-    pytest.importorskip("sphinx")
+    try:
+        import sphinx  # noqa: F401
+    except ImportError:
+        pytest.skip(f"Sphinx is not installed in this environment: pip install -e \".[{_extra_with('sphinx')}]\"")
     completed = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
                                 str(ROOT / "docs"), str(tmp_path / "html")], capture_output=True, text=True,
                                timeout=300)
@@ -222,3 +233,78 @@ def test_every_getting_started_block_that_uses_examples_says_it_needs_the_clone(
             uses += 1
             assert "clone" in match.group(1), match.group(1)
     assert uses == 3
+
+
+DOCS = ROOT / "docs"
+#: Markdown where reStructuredText was meant: a link ``[text](target)`` (across a line break too), a heading
+#: ``## Title`` or a fence at the start of a line
+MARKDOWN = re.compile(r"(?<![\w\]])\[[^\]\n]+(?:\n[^\]\n]+)?\]\([^)\s]+\)|^#{1,6} \S|^```", re.M)
+
+
+def test_no_page_of_the_docs_has_markdown_in_it():
+    # performance.rst had "[the master](#the-co-simulation-master)", which Sphinx shows as it is, brackets and all
+    assert MARKDOWN.search("see [the\n  master](#the-co-simulation-master)") and not MARKDOWN.search(
+        "`fmusim <https://github.com/modelica/Reference-FMUs>`_ and data[0](x)")
+    pages = sorted(DOCS.glob("*.rst")) + [DOCS / "_generated" / name for name in generated.PAGES]
+    texts = {path.name: path.read_text(encoding="utf-8") for path in pages if path.is_file()}
+    texts.update({name: page() for name, page in generated.PAGES.items()})  # as the next build writes them
+    assert len(texts) > 15
+    found = {name: MARKDOWN.findall(text) for name, text in texts.items()}
+    assert not {name: hits for name, hits in found.items() if hits}
+
+
+def _prose(text: str) -> str:
+    """A page without what is not typed prose: code blocks, includes, literals, roles, substitutions, titles' rules."""
+    text = re.sub(r"^\.\. (?:code-block|list-table|include)::.*\n(?:(?:   .*)?\n)*", "", text, flags=re.M)
+    text = re.sub(r"``[^`]+``|:\w+:`[^`]+`|\|\w+\||`[^`]+`__?", "", text)
+    return text
+
+
+#: Numbers that name rather than measure: a figure, table, finding or section of the paper or the report, a
+#: standard's version, the FMI function prefix, the pointing requirement, the instant t = 0
+NAMES = re.compile(r"(?:Figs?\.|Table|F|section|FMI|SSP|RFC|fmi|[Pp]ython|CPython) ?\d+(?:\.\d+)?[a-f]?(?:\s?and \d+)?"
+                   r"|\b1 arcsec|t = 0\b|\d+ %? ?Wilson")
+
+
+@pytest.mark.parametrize("page", ["paper.rst", "performance.rst"])
+def test_every_number_of_the_paper_and_performance_pages_is_generated(page):
+    # they repeated the report's and the benchmark's numbers by hand, and went stale: "1020 ± 70 s" where the report
+    # says 1010 ± 65, "m rms 1.03" where it says 0.69, "not measured yet" for rows bench.md has
+    prose = NAMES.sub("", _prose((DOCS / page).read_text(encoding="utf-8")))
+    assert not re.findall(r"[^\s]*\d[^\s]*", prose)
+
+
+def test_the_paper_page_takes_every_finding_and_the_kite_tables_from_the_report():
+    report = generated.REPORT.read_text(encoding="utf-8")
+    findings = generated.findings(report)
+    assert findings.count("\n- **F") + 1 == report.count('<a id="f') == len(re.findall(r"^- \*\*F\d+\.\*\* ", findings, re.M))
+    kite = generated.report_section("KITE", report)
+    assert generated.kite_tables(report).count(".. list-table::") == len(re.findall(r"^\|---", kite, re.M)) >= 2
+    page = (DOCS / "paper.rst").read_text(encoding="utf-8")
+    for name in ("paper_rows", "findings", "kite_tables"):
+        assert f".. include:: _generated/{name}.rst" in page
+    with pytest.raises(ValueError, match="REPORT.md: 0 sections headed '... Nowhere ...', expected one"):
+        generated.report_section("Nowhere", report)
+
+
+def test_the_result_files_page_shows_what_a_run_writes(ssp_path, tmp_path):
+    import cosim
+
+    text = (DOCS / "results.rst").read_text(encoding="utf-8")
+    cosim.simulate(ssp_path, stop_time=0.2, output=tmp_path / "run.csv")
+    # the units file's example: each of its rows is the units file's row of that column, byte for byte
+    ((example),) = [code for language, code in blocks(section(text, "The units file"), ("text",))]
+    written = (tmp_path / "run.units.csv").read_text(encoding="utf-8").splitlines()
+    assert example.splitlines()[0] == written[0]
+    for row in example.splitlines()[1:]:
+        assert row in written, row
+    # the numbers the CSV section shows: each the shortest form of its double but the one it shows as not
+    csv = section(text, "The CSV")
+    found = re.findall(r"``(-?[0-9][0-9.e+-]*)``", csv)
+    shown = found[2:]  # after a Boolean's 0 and 1
+    assert found[:2] == ["0", "1"] and shown == ["0.05", "0.050000000000000003", "0.15000000000000002", "1e-05", "5e-324",
+                                         "-0.0", "0.15000000000000002"]
+    assert all(repr(float(number)) == number for number in shown if number != "0.050000000000000003")
+    assert "%.17g" % 0.05 == "0.050000000000000003" and repr(0.15) != "0.15000000000000002"
+    times = [line.split(",")[0] for line in (tmp_path / "run.csv").read_text().splitlines()[1:]]
+    assert times[3] == "0.15000000000000002" == repr(3 * 0.05)  # "the time column is tick * step"
