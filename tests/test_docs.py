@@ -308,3 +308,18 @@ def test_the_result_files_page_shows_what_a_run_writes(ssp_path, tmp_path):
     assert "%.17g" % 0.05 == "0.050000000000000003" and repr(0.15) != "0.15000000000000002"
     times = [line.split(",")[0] for line in (tmp_path / "run.csv").read_text().splitlines()[1:]]
     assert times[3] == "0.15000000000000002" == repr(3 * 0.05)  # "the time column is tick * step"
+
+
+def test_every_shell_command_of_the_readme_is_run_by_a_test():
+    # the slow test of the installed package runs each after the install; what it leaves out runs elsewhere
+    from test_installed import _first_contact_commands
+
+    commands = [command.split("#")[0].strip() for _, code in blocks(README, ("bash",))
+                for line in code.splitlines() for command in line.split("#")[0].split("&&") if command.strip()]
+    run = {part.strip() for _, code in blocks(README, ("bash",)) for command in _first_contact_commands(code)
+           for part in command.split("&&")}
+    assert len(commands) >= 8 and "tethered-pointing run" in run
+    # the install is that test's fixture (the same sources, as a wheel); the whole suite is what CI runs
+    assert [command for command in commands if command not in run] == [
+        "pip install .", 'pip install -e ".[test]"', "python -m pytest"]
+    assert "python -m pytest" in (ROOT / ".ci" / "run").read_text()
