@@ -3,6 +3,8 @@
 Its system, its parameter set and no override of what the experiment fixes (a seed is free); otherwise the
 terminal and the figure name the nearest experiment and what differs, and show none of the paper's values.
 """
+from pathlib import Path
+
 import pytest
 
 from cosim_build import builder as build
@@ -178,6 +180,11 @@ def test_fig_10s_panels_draw_the_paper_and_the_run_as_one_statistic_named_in_the
     assert levels == pytest.approx(sorted([mean - deviation, mean, mean + deviation,
                                            q.mean() - q.std(), q.mean(), q.mean() + q.std()]))
     # Fig. 9 prints rms alone for both; a run that is no experiment gets its mean ± sd, and no paper line
+    started = (Path(__file__).resolve().parent.parent / "docs" / "getting-started.rst").read_text(encoding="utf-8")
+    assert "the six panels of Fig. 9 (q̄ at the start and\n  in the steady state, the attach point likewise, m(n) " \
+           "and the PSD of q̄)" in started
+    assert {_panel(monkeypatch, data, "Fig. 9", letter)[2].split(" [")[0] for letter in "abcdef"} == {
+        "q_bar(n)", "attach point", "m(n)", "PSD of q_bar"}  # six panels: q_bar twice, the attach point twice, m, PSD
     assert _panel(monkeypatch, data, "Fig. 9", "b")[2] == "q_bar(n) [arcsec]; lines: ±rms"
     lines, levels, ylabel = _panel(monkeypatch, data, None, "e")
     assert ylabel == "m(n) [arcsec]; lines: mean, ±1 sd" and not any(label.startswith("paper") for label in lines)
