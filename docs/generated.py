@@ -202,13 +202,15 @@ def substitutions() -> Dict[str, str]:
     """The numbers the docs' prose states, as ``|name|`` substitutions, from the code and files that define them."""
     import re as _re
 
-    from cosim.limits import MAX_RUNS, MAX_STEPS
+    from cosim.limits import MAX_INFLATION, MAX_RUNS, MAX_STEPS, MAX_UNPACKED_BYTES
+    from cosim.ssp import read_ssd
     from cosim_build.builder import FMU_SOURCES
     from cosim_campaign.spec import load_campaign
     from cosim_experiments.cases import DEFAULT_SEEDS, experiment_cases
     from cosim_experiments.records import TOLERANCE
     from plant_fmu.orbital_parameters import KITE_ALTITUDE, KITE_TETHER_LENGTH
 
+    step = read_ssd(ROOT / "ssp" / "SystemStructure.ssd").experiment["step_size"]  # the laboratory's default
     requires = _re.search(r'requires-python = ">=([0-9.]+)"', (ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     return {"fmu_count": _WORDS[len(FMU_SOURCES)].capitalize(), "fmus": _WORDS[len(FMU_SOURCES)],
             "python": requires.group(1), "max_steps": f"{MAX_STEPS:,}", "max_runs": f"{MAX_RUNS:,}",
@@ -216,7 +218,9 @@ def substitutions() -> Dict[str, str]:
             "misalignment_runs": str(_campaign_runs("misalignment.toml")),
             "kite_runs": str(load_campaign(ROOT / "examples" / "kite_robustness.toml").runs),
             "tolerance": f"{TOLERANCE:.0%}".replace("%", " %"),
-            "kite_tether": f"{KITE_TETHER_LENGTH / 1e3:g} km", "kite_altitude": f"{KITE_ALTITUDE / 1e3:g} km"}
+            "kite_tether": f"{KITE_TETHER_LENGTH / 1e3:g} km", "kite_altitude": f"{KITE_ALTITUDE / 1e3:g} km",
+            "max_steps_time": f"{MAX_STEPS * step:,g} s", "max_unpacked": f"{MAX_UNPACKED_BYTES // 2 ** 20} MB",
+            "max_inflation": str(MAX_INFLATION)}
 
 
 def _cli() -> str:
