@@ -2,8 +2,8 @@
 
 The library is compiled rather than committed: one of its front ends, FMI 2.0
 (``fmi2_python.c``) or FMI 3.0 (``fmi3_python.c``, with the standard's three
-headers), and the shared core (``python_loader.c``, ``slave_bridge.c`` and
-their headers), built with fixed flags in a folder of fixed name, so the
+headers), and the shared core (``python_loader.c``, ``slave_bridge.c``,
+``front_end.c`` and their headers), built with fixed flags in a folder of fixed name, so the
 same sources, compiler and interpreter give the same bytes (the linker's build
 id is a hash of the content).  It uses
 only Python's stable ABI and links no libpython, so one build runs under any
@@ -34,9 +34,10 @@ SOURCE = Path(fmu_runtime.__file__).with_name("fmi2_python.c")
 SOURCE3 = SOURCE.with_name("fmi3_python.c")
 FMI3_HEADERS = tuple(SOURCE.with_name(name) for name in ("fmi3Functions.h", "fmi3FunctionTypes.h",
                                                          "fmi3PlatformTypes.h"))
-#: the core every front end shares: the Python loader and the bridge to the slave, with their headers
-CORE = tuple(SOURCE.with_name(name) for name in ("python_loader.c", "slave_bridge.c", "python_abi.h",
-                                                 "slave_bridge.h"))
+#: the core every front end shares: the Python loader, the bridge to the slave and the front ends' common part
+#: (instance, entry check, state machine), with their headers
+CORE = tuple(SOURCE.with_name(name) for name in ("python_loader.c", "slave_bridge.c", "front_end.c", "python_abi.h",
+                                                 "slave_bridge.h", "front_end.h"))
 COMPILER = "gcc"
 # no debug information, no paths, no timestamps: the output depends on the source and flags only
 FLAGS = ("-std=gnu11", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",

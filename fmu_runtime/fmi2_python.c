@@ -1,8 +1,10 @@
 /*
  * The native layer of this project's FMUs: binaries/linux64/<modelIdentifier>.so.  This file is
- * its FMI 2.0 co-simulation front end; the shared core is python_loader.c (finding and starting
- * a CPython, python_abi.h) and slave_bridge.c (the calls into the Python slave, error mapping,
- * logging), which know no FMI version.
+ * its FMI 2.0 co-simulation front end: the exported functions, FMI 2.0's types, its host's logger
+ * and its state table.  The core it shares with the FMI 3.0 front end knows no FMI version:
+ * python_loader.c (finding and starting a CPython, python_abi.h), slave_bridge.c (the calls into
+ * the Python slave, error mapping, logging, the checks of values and states) and front_end.c (the
+ * instance, the entry check, the state machine's moves and the calls both standards share).
  *
  * One small library, the same bytes in every FMU, that implements the FMI 2.0 co-simulation
  * interface on top of a Python slave object (fmu_runtime/model_slave.py).  It replaces
@@ -30,13 +32,12 @@
  *  - KeyboardInterrupt raised inside the model is handed back to a Python host as a pending
  *    interrupt and logged in the category "logInterrupted", so the host tells it by that code.
  */
-#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "slave_bridge.h"
+#include "front_end.h"
 
 /* --- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ---------------------------------- */
 
@@ -70,23 +71,14 @@ _Static_assert(sizeof(fmi2ValueReference) == sizeof(unsigned), "value references
 
 /* --- the state machine: one table, one entry check --------------------------------------------- */
 
-enum Mode { INSTANTIATED, INITIALIZATION, STEP_COMPLETE, TERMINATED, FAILED };
-static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step complete", "terminated",
-                                         "failed"};
-#define BIT(mode) (1u << (mode))
-#define ANY_MODE (BIT(INSTANTIATED) | BIT(INITIALIZATION) | BIT(STEP_COMPLETE) | BIT(TERMINATED) | BIT(FAILED))
-#define SETTABLE (BIT(INSTANTIATED) | BIT(INITIALIZATION) | BIT(STEP_COMPLETE))
-#define GETTABLE ANY_MODE
-#define HAS_STATE (BIT(INSTANTIATED) | BIT(INITIALIZATION) | BIT(STEP_COMPLETE) | BIT(TERMINATED))
-
-/* where each function may be called (FMI 2.0.4, 4.2.4's state machine of a co-simulation slave;
- * FAILED is its "error" state, left by fmi2Terminate, fmi2Reset or restoring a state) */
+/* where each function may be called (FMI 2.0.4, 4.2.4's state machine of a co-simulation slave, in the
+ * modes of front_end.h: STEPPING is "step complete", FAILED its "error" state) */
 #define MASK_fmi2SetDebugLogging ANY_MODE
 #define MASK_fmi2FreeInstance ANY_MODE
 #define MASK_fmi2SetupExperiment BIT(INSTANTIATED)
 #define MASK_fmi2EnterInitializationMode BIT(INSTANTIATED)
 #define MASK_fmi2ExitInitializationMode BIT(INITIALIZATION)
-#define MASK_fmi2Terminate (BIT(STEP_COMPLETE) | BIT(FAILED))
+#define MASK_fmi2Terminate (BIT(STEPPING) | BIT(FAILED))
 #define MASK_fmi2Reset ANY_MODE
 #define MASK_fmi2GetReal GETTABLE
 #define MASK_fmi2GetInteger GETTABLE
@@ -105,7 +97,7 @@ static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", 
 #define MASK_fmi2GetDirectionalDerivative ANY_MODE
 #define MASK_fmi2SetRealInputDerivatives ANY_MODE
 #define MASK_fmi2GetRealOutputDerivatives ANY_MODE
-#define MASK_fmi2DoStep BIT(STEP_COMPLETE)
+#define MASK_fmi2DoStep BIT(STEPPING)
 #define MASK_fmi2CancelStep ANY_MODE
 #define MASK_fmi2GetStatus ANY_MODE
 #define MASK_fmi2GetRealStatus ANY_MODE
@@ -113,43 +105,18 @@ static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", 
 #define MASK_fmi2GetBooleanStatus ANY_MODE
 #define MASK_fmi2GetStringStatus ANY_MODE
 
-#define INSTANCE_MAGIC 0x464d5532u /* "FMU2" */
+static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step complete", "terminated",
+                                         "failed"};
+static const FrontEnd FMI2 = {0x464d5532u /* "FMU2" */, MODE_NAMES, KIND_NAMES};
 
-typedef struct {
-    unsigned magic;
-    Bridge bridge;
-    fmi2CallbackFunctions host;
-    int mode;
-    double time;
-} Instance;
-
+#define ENTER(function) FRONT_ENTER(&FMI2, function, MASK_##function, fmi2Error)
 #define REFUSE(instance, ...) ((fmi2Status)bridge_refuse(&(instance)->bridge, __VA_ARGS__))
 
-/* the instance c, if it is one and `function` may be called in its mode; else NULL (logged) */
-static Instance *entered(fmi2Component c, const char *function, unsigned allowed)
-{
-    Instance *instance = c;
-    if (instance == NULL || instance->magic != INSTANCE_MAGIC)
-        return NULL;
-    if (!(allowed & BIT(instance->mode))) {
-        REFUSE(instance, "%s is not allowed when the instance is %s", function, MODE_NAMES[instance->mode]);
-        return NULL;
-    }
-    return instance;
-}
-
-/* the entry check of every function that returns a status: `instance` from here on */
-#define ENTER(function) \
-    Instance *instance = entered(c, #function, MASK_##function); \
-    if (instance == NULL) \
-        return fmi2Error
-
-/* the mode after a call that leads from the current mode to `to`, or to FAILED if it failed */
-static fmi2Status moved(Instance *instance, Status status, int to)
-{
-    instance->mode = status < STATUS_ERROR ? to : FAILED;
-    return (fmi2Status)status;
-}
+/* this front end's instance: the core's, with the host's callbacks */
+typedef struct {
+    Instance instance; /* first: the core's entry check finds it */
+    fmi2CallbackFunctions callbacks;
+} Fmi2Instance;
 
 /* FMI 2.0's logger formats its message: the text is passed as the format itself, '%' doubled, so
  * that hosts that format it (as FMI says) and hosts that read it as plain text (fmpy's Python
@@ -176,13 +143,6 @@ static void fmi2_logger(void *host, const char *name, Status status, const char 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
-static char *copy_text(const char *text)
-{
-    char *copy = malloc(strlen(text) + 1);
-    if (copy) strcpy(copy, text);
-    return copy;
-}
-
 /* the folder of a file: URI (file:///a/b, file:/a/b, file://localhost/a/b), percent-decoded */
 static char *folder_of_uri(const char *uri)
 {
@@ -206,67 +166,34 @@ static char *folder_of_uri(const char *uri)
     return folder;
 }
 
-static void free_instance(Instance *instance)
-{
-    instance->magic = 0;
-    free(instance->bridge.name);
-    free(instance->bridge.guid);
-    free(instance->bridge.resources);
-    free(instance);
-}
-
 EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                                      const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                                      fmi2Boolean loggingOn)
 {
     (void)visible;
-    Instance *instance = calloc(1, sizeof *instance);
-    if (instance == NULL)
+    Fmi2Instance *fmi2 = calloc(1, sizeof *fmi2);
+    if (fmi2 == NULL)
         return NULL;
-    instance->magic = INSTANCE_MAGIC;
     if (functions != NULL)
-        instance->host = *functions;
-    Bridge *bridge = &instance->bridge;
-    bridge->logger = instance->host.logger != NULL ? fmi2_logger : NULL;
-    bridge->host = &instance->host;
+        fmi2->callbacks = *functions;
+    Bridge *bridge = &fmi2->instance.bridge;
+    bridge->logger = fmi2->callbacks.logger != NULL ? fmi2_logger : NULL;
+    bridge->host = &fmi2->callbacks;
     bridge->logging_on = loggingOn != 0;
-    bridge->name = copy_text(name ? name : "");
-    bridge->guid = copy_text(guid ? guid : "");
     bridge->resources = resources ? folder_of_uri(resources) : NULL;
     const char *problem = NULL;
-    if (bridge->name == NULL || bridge->guid == NULL)
-        problem = "out of memory";
-    else if (type != fmi2CoSimulation)
+    if (type != fmi2CoSimulation)
         problem = "this FMU implements co-simulation only (fmuType must be fmi2CoSimulation)";
-    else if (bridge->resources == NULL)
+    else if (resources == NULL)
         problem = "the resources location is missing: this FMU needs its resources folder";
-    else
-        problem = bridge_start();
-    if (problem != NULL) {
-        if (bridge->logger != NULL)
-            REFUSE(instance, "fmi2Instantiate: %s", problem);
-        else
-            fprintf(stderr, "%s: fmi2Instantiate: %s\n", name ? name : "FMU", problem);
-        free_instance(instance);
-        return NULL;
-    }
-    if (bridge_open(bridge, "fmi2Instantiate") != STATUS_OK) {
-        bridge_close(bridge);
-        free_instance(instance);
-        return NULL;
-    }
-    instance->mode = INSTANTIATED;
-    instance->time = 0.0;
-    return instance;
+    return front_open(&fmi2->instance, &FMI2, "fmi2Instantiate", name, guid, problem);
 }
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *instance = entered(c, "fmi2FreeInstance", MASK_fmi2FreeInstance);
-    if (instance == NULL)
-        return;
-    bridge_close(&instance->bridge);
-    free_instance(instance);
+    Instance *instance = front_enter(c, &FMI2, "fmi2FreeInstance", MASK_fmi2FreeInstance);
+    if (instance != NULL)
+        front_close(instance);
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n, const fmi2String categories[])
@@ -281,104 +208,40 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
                                       fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     ENTER(fmi2SetupExperiment);
-    if (!isfinite(startTime) || (stopTimeDefined && !(stopTime >= startTime && stopTime < INFINITY)))
-        return REFUSE(instance, "fmi2SetupExperiment: start time %g and stop time %g are not a finite interval",
-                      startTime, stopTime);
-    Status status = bridge_setup_experiment(&instance->bridge, "fmi2SetupExperiment", startTime, stopTimeDefined,
-                                            stopTime, toleranceDefined, tolerance);
-    if (status < STATUS_ERROR)
-        instance->time = startTime;
-    return (fmi2Status)status;
+    return (fmi2Status)front_setup_experiment(instance, "fmi2SetupExperiment", toleranceDefined, tolerance, startTime,
+                                              stopTimeDefined, stopTime);
 }
 
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
-{
-    ENTER(fmi2EnterInitializationMode);
-    return moved(instance, bridge_enter_initialization(&instance->bridge, "fmi2EnterInitializationMode"),
-                 INITIALIZATION);
-}
-
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-    ENTER(fmi2ExitInitializationMode);
-    return moved(instance, bridge_exit_initialization(&instance->bridge, "fmi2ExitInitializationMode"),
-                 STEP_COMPLETE);
-}
-
-EXPORT fmi2Status fmi2Terminate(fmi2Component c)
-{
-    ENTER(fmi2Terminate);
-    if (instance->mode == FAILED) {
-        instance->mode = TERMINATED; /* nothing left to finish; the instance may now be freed or reset */
-        return fmi2OK;
+/* the calls that take the instance only, each one call of the core */
+#define PLAIN_CALL(name, call) \
+    EXPORT fmi2Status name(fmi2Component c) \
+    { \
+        ENTER(name); \
+        return (fmi2Status)call(instance, #name); \
     }
-    return moved(instance, bridge_terminate(&instance->bridge, "fmi2Terminate"), TERMINATED);
-}
-
-EXPORT fmi2Status fmi2Reset(fmi2Component c)
-{
-    ENTER(fmi2Reset);
-    fmi2Status status = moved(instance, bridge_renew(&instance->bridge, "fmi2Reset"), INSTANTIATED);
-    if (status < fmi2Error)
-        instance->time = 0.0; /* a new slave object holds exactly the start values */
-    return status;
-}
+PLAIN_CALL(fmi2EnterInitializationMode, front_enter_initialization)
+PLAIN_CALL(fmi2ExitInitializationMode, front_exit_initialization)
+PLAIN_CALL(fmi2Terminate, front_terminate)
+PLAIN_CALL(fmi2Reset, front_reset)
 
 /* --- variables ---------------------------------------------------------------------------------- */
 
-static fmi2Status set_values(Instance *instance, const fmi2ValueReference vr[], size_t n, const void *values,
-                             int kind, const char *function)
-{
-    /* fixed parameters may change until initialization ends */
-    int fixed_open = instance->mode == INSTANTIATED || instance->mode == INITIALIZATION;
-    if (bridge_check_set(&instance->bridge, function, vr, n, values, kind, KIND_NAMES, fixed_open) != STATUS_OK)
-        return fmi2Error;
-    return (fmi2Status)bridge_set(&instance->bridge, function, vr, n, values, kind);
-}
-
-static fmi2Status get_values(Instance *instance, const fmi2ValueReference vr[], size_t n, void *values, int kind,
-                             const char *function)
-{
-    if (bridge_check_get(&instance->bridge, function, vr, n, values, kind, KIND_NAMES) != STATUS_OK)
-        return fmi2Error;
-    return (fmi2Status)bridge_get(&instance->bridge, function, vr, n, values, kind, instance->mode == INITIALIZATION);
-}
-
-EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[])
-{
-    ENTER(fmi2GetReal);
-    return get_values(instance, vr, n, value, REAL, "fmi2GetReal");
-}
-
-EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
-{
-    ENTER(fmi2GetInteger);
-    return get_values(instance, vr, n, value, INTEGER, "fmi2GetInteger");
-}
-
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[])
-{
-    ENTER(fmi2GetBoolean);
-    return get_values(instance, vr, n, value, BOOLEAN, "fmi2GetBoolean");
-}
-
-EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[])
-{
-    ENTER(fmi2SetReal);
-    return set_values(instance, vr, n, value, REAL, "fmi2SetReal");
-}
-
-EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
-{
-    ENTER(fmi2SetInteger);
-    return set_values(instance, vr, n, value, INTEGER, "fmi2SetInteger");
-}
-
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[])
-{
-    ENTER(fmi2SetBoolean);
-    return set_values(instance, vr, n, value, BOOLEAN, "fmi2SetBoolean");
-}
+/* fmi2Get<type> and fmi2Set<type> of the variables of the bridge's `kind` */
+#define VALUES(type, value_type, kind) \
+    EXPORT fmi2Status fmi2Get##type(fmi2Component c, const fmi2ValueReference vr[], size_t n, value_type value[]) \
+    { \
+        ENTER(fmi2Get##type); \
+        return (fmi2Status)front_get(instance, "fmi2Get" #type, vr, n, value, kind); \
+    } \
+    EXPORT fmi2Status fmi2Set##type(fmi2Component c, const fmi2ValueReference vr[], size_t n, \
+                                    const value_type value[]) \
+    { \
+        ENTER(fmi2Set##type); \
+        return (fmi2Status)front_set(instance, "fmi2Set" #type, vr, n, value, kind); \
+    }
+VALUES(Real, fmi2Real, REAL)
+VALUES(Integer, fmi2Integer, INTEGER)
+VALUES(Boolean, fmi2Boolean, BOOLEAN)
 
 /* these FMUs have no String variable: only the empty call succeeds */
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[])
@@ -402,17 +265,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     ENTER(fmi2DoStep);
-    if (!(communicationStepSize > 0.0 && isfinite(communicationStepSize)))
-        return REFUSE(instance, "fmi2DoStep: the step size %g is not positive and finite", communicationStepSize);
-    /* the communication point must be where the last step ended (to round-off of the host's clock) */
-    if (!bridge_same_time(instance->time, currentCommunicationPoint, communicationStepSize))
-        return REFUSE(instance, "fmi2DoStep: the communication point %.17g s is not the instance's time %.17g s",
-                      currentCommunicationPoint, instance->time);
-    fmi2Status status = moved(instance, bridge_do_step(&instance->bridge, "fmi2DoStep", currentCommunicationPoint,
-                                                       communicationStepSize), STEP_COMPLETE);
-    if (status < fmi2Error)
-        instance->time = currentCommunicationPoint + communicationStepSize;
-    return status;
+    return (fmi2Status)front_do_step(instance, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
 }
 
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
@@ -464,19 +317,18 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
     return UNSUPPORTED(fmi2GetRealOutputDerivatives);
 }
 
-/* --- FMU state: the bridge's (slave_bridge.h), with this front end's mode and time ------------- */
+/* --- FMU state: the bridge's (slave_bridge.h), with the instance's mode and time ---------------- */
 
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     ENTER(fmi2GetFMUstate);
-    return (fmi2Status)bridge_save_state(&instance->bridge, "fmi2GetFMUstate", state, instance->mode, instance->time);
+    return (fmi2Status)front_save_state(instance, "fmi2GetFMUstate", state);
 }
 
 EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     ENTER(fmi2SetFMUstate);
-    return (fmi2Status)bridge_restore_state(&instance->bridge, "fmi2SetFMUstate", state, &instance->mode,
-                                            &instance->time);
+    return (fmi2Status)front_restore_state(instance, "fmi2SetFMUstate", state);
 }
 
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
@@ -501,6 +353,5 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serial
                                           fmi2FMUstate *state)
 {
     ENTER(fmi2DeSerializeFMUstate);
-    return (fmi2Status)bridge_deserialize(&instance->bridge, "fmi2DeSerializeFMUstate", serializedState, size,
-                                          TERMINATED, state);
+    return (fmi2Status)front_deserialize(instance, "fmi2DeSerializeFMUstate", serializedState, size, state);
 }

@@ -2,9 +2,11 @@
  * The FMI 3.0 co-simulation front end of this project's FMUs: binaries/x86_64-linux/<model>.so.
  * The same core as the FMI 2.0 front end (fmi2_python.c): python_loader.c finds and starts a
  * CPython (stable ABI only, python_abi.h), slave_bridge.c calls the Python slave, maps its
- * exceptions, logs, checks values and serializes states.  This file is only what FMI 3.0 makes
- * different; it compiles against the standard's own headers (fmi3Functions.h and the two it
- * includes), so every function below has the standard's signature and is exported.
+ * exceptions, logs, checks values and serializes states, front_end.c holds the instance, checks
+ * each call against the state table and makes the moves and calls both standards share.  This
+ * file is only what FMI 3.0 makes different; it compiles against the standard's own headers
+ * (fmi3Functions.h and the two it includes), so every function below has the standard's
+ * signature and is exported.
  *
  * What it guarantees, whatever the host and whatever loggingOn is:
  *
@@ -26,7 +28,6 @@
  *    (to the instance's time when a step it may take is refused or fails).
  *  - FMU states through the same slave protocol and the same serialized form as FMI 2.0.
  */
-#include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -34,7 +35,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "slave_bridge.h"
+#include "front_end.h"
 
 /* the bridge's statuses and value types are FMI 3.0's */
 _Static_assert(STATUS_ERROR == (int)fmi3Error && STATUS_DISCARD == (int)fmi3Discard &&
@@ -42,28 +43,15 @@ _Static_assert(STATUS_ERROR == (int)fmi3Error && STATUS_DISCARD == (int)fmi3Disc
 _Static_assert(sizeof(fmi3Int32) == sizeof(int32_t) && sizeof(fmi3Boolean) == 1, "value types");
 _Static_assert(sizeof(fmi3ValueReference) == sizeof(unsigned), "value references");
 
-/* the bridge's kinds under their FMI 3.0 names */
-static const char *const TYPE_NAMES[] = {"Float64", "Int32", "Boolean"};
-
 /* --- the state machine: one table, one entry check --------------------------------------------- */
 
-/* the modes of FMI 3.0.2's co-simulation state machine that an FMU without event mode reaches
- * (2.3.1; FAILED is the state after fmi3Error, left by fmi3Terminate, fmi3Reset or restoring a
- * state); numbered as the FMI 2.0 front end numbers its own, so the serialized form is the same */
-enum Mode { INSTANTIATED, INITIALIZATION, STEP_MODE, TERMINATED, FAILED };
-static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated",
-                                         "failed"};
-#define BIT(mode) (1u << (mode))
-#define ANY_MODE (BIT(INSTANTIATED) | BIT(INITIALIZATION) | BIT(STEP_MODE) | BIT(TERMINATED) | BIT(FAILED))
-#define SETTABLE (BIT(INSTANTIATED) | BIT(INITIALIZATION) | BIT(STEP_MODE))
-#define GETTABLE ANY_MODE
-#define HAS_STATE (BIT(INSTANTIATED) | BIT(INITIALIZATION) | BIT(STEP_MODE) | BIT(TERMINATED))
-
+/* where each function may be called (FMI 3.0.2, 2.3.1's co-simulation state machine without event mode,
+ * in the modes of front_end.h: STEPPING is "step mode", FAILED the state after fmi3Error) */
 #define MASK_fmi3SetDebugLogging ANY_MODE
 #define MASK_fmi3FreeInstance ANY_MODE
 #define MASK_fmi3EnterInitializationMode BIT(INSTANTIATED)
 #define MASK_fmi3ExitInitializationMode BIT(INITIALIZATION)
-#define MASK_fmi3Terminate (BIT(STEP_MODE) | BIT(FAILED))
+#define MASK_fmi3Terminate (BIT(STEPPING) | BIT(FAILED))
 #define MASK_fmi3Reset ANY_MODE
 #define MASK_GET GETTABLE /* every fmi3GetXXX of a value */
 #define MASK_SET SETTABLE /* every fmi3SetXXX of a value */
@@ -73,85 +61,45 @@ static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", 
 #define MASK_fmi3SerializedFMUStateSize ANY_MODE
 #define MASK_fmi3SerializeFMUState ANY_MODE
 #define MASK_fmi3DeserializeFMUState ANY_MODE
-#define MASK_fmi3DoStep BIT(STEP_MODE)
+#define MASK_fmi3DoStep BIT(STEPPING)
 #define MASK_UNSUPPORTED ANY_MODE /* refused in every mode, with the reason */
 
-#define INSTANCE_MAGIC 0x464d5533u /* "FMU3" */
+static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated", "failed"};
+/* the bridge's kinds under their FMI 3.0 names */
+static const char *const TYPE_NAMES[] = {"Float64", "Int32", "Boolean"};
+static const FrontEnd FMI3 = {0x464d5533u /* "FMU3" */, MODE_NAMES, TYPE_NAMES};
 
-typedef struct {
-    unsigned magic;
-    Bridge bridge;
-    fmi3InstanceEnvironment environment;
-    fmi3LogMessageCallback log_message;
-    int mode;
-    double time;
-} Instance;
-
+#define ENTER_AS(function, mask) FRONT_ENTER(&FMI3, function, mask, fmi3Error)
+#define ENTER(function) ENTER_AS(function, MASK_##function)
 #define REFUSE(instance, ...) ((fmi3Status)bridge_refuse(&(instance)->bridge, __VA_ARGS__))
 
-/* the instance, if it is one and `function` may be called in its mode; else NULL (logged) */
-static Instance *entered(fmi3Instance c, const char *function, unsigned allowed)
-{
-    Instance *instance = c;
-    if (instance == NULL || instance->magic != INSTANCE_MAGIC)
-        return NULL;
-    if (!(allowed & BIT(instance->mode))) {
-        REFUSE(instance, "%s is not allowed when the instance is %s", function, MODE_NAMES[instance->mode]);
-        return NULL;
-    }
-    return instance;
-}
-
-/* the entry check of every function that returns a status: `instance` from here on */
-#define ENTER_AS(function, mask) \
-    Instance *instance = entered(c, #function, mask); \
-    if (instance == NULL) \
-        return fmi3Error
-#define ENTER(function) ENTER_AS(function, MASK_##function)
-
-/* the mode after a call that leads from the current mode to `to`, or to FAILED if it failed */
-static fmi3Status moved(Instance *instance, Status status, int to)
-{
-    instance->mode = status < STATUS_ERROR ? to : FAILED;
-    return (fmi3Status)status;
-}
+/* this front end's instance: the core's, with the host's callback */
+typedef struct {
+    Instance instance; /* first: the core's entry check finds it */
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log_message;
+} Fmi3Instance;
 
 /* FMI 3.0's log callback takes the message as plain text */
 static void fmi3_logger(void *host, const char *name, Status status, const char *category, const char *text)
 {
     (void)name;
-    const Instance *instance = host;
-    instance->log_message(instance->environment, (fmi3Status)status, category, text);
+    const Fmi3Instance *fmi3 = host;
+    fmi3->log_message(fmi3->environment, (fmi3Status)status, category, text);
 }
 
 /* --- instances ---------------------------------------------------------------------------------- */
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
-static char *copy_text(const char *text)
-{
-    char *copy = malloc(strlen(text) + 1);
-    if (copy) strcpy(copy, text);
-    return copy;
-}
-
 /* the resource folder: FMI 3.0 passes a plain absolute path, ending in a separator */
 static char *folder_of_path(const char *path)
 {
-    char *folder = copy_text(path);
+    char *folder = strdup(path);
     if (folder == NULL) return NULL;
     size_t length = strlen(folder);
     while (length > 1 && folder[length - 1] == '/') folder[--length] = '\0';
     return folder;
-}
-
-static void free_instance(Instance *instance)
-{
-    instance->magic = 0;
-    free(instance->bridge.name);
-    free(instance->bridge.guid);
-    free(instance->bridge.resources);
-    free(instance);
 }
 
 /* why an instantiation the host asks for cannot be made, logged to its callback (or stderr) */
@@ -176,6 +124,16 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3IntermediateUpdateCallback intermediateUpdate)
 {
     (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables, (void)intermediateUpdate;
+    Fmi3Instance *fmi3 = calloc(1, sizeof *fmi3);
+    if (fmi3 == NULL)
+        return NULL;
+    fmi3->environment = instanceEnvironment;
+    fmi3->log_message = logMessage;
+    Bridge *bridge = &fmi3->instance.bridge;
+    bridge->logger = logMessage != NULL ? fmi3_logger : NULL;
+    bridge->host = fmi3;
+    bridge->logging_on = loggingOn;
+    bridge->resources = resourcePath ? folder_of_path(resourcePath) : NULL;
     const char *problem = NULL;
     if (eventModeUsed)
         problem = "this FMU has no event mode (hasEventMode=\"false\"): eventModeUsed must be false";
@@ -183,40 +141,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         problem = "this FMU provides no intermediate update: nRequiredIntermediateVariables must be 0";
     else if (resourcePath == NULL)
         problem = "the resource path is missing: this FMU needs its resources folder";
-    if (problem != NULL) {
-        refuse_instantiation(instanceName, instanceEnvironment, logMessage, "fmi3InstantiateCoSimulation", problem);
-        return NULL;
-    }
-    Instance *instance = calloc(1, sizeof *instance);
-    if (instance == NULL)
-        return NULL;
-    instance->magic = INSTANCE_MAGIC;
-    instance->environment = instanceEnvironment;
-    instance->log_message = logMessage;
-    Bridge *bridge = &instance->bridge;
-    bridge->logger = logMessage != NULL ? fmi3_logger : NULL;
-    bridge->host = instance;
-    bridge->logging_on = loggingOn;
-    bridge->name = copy_text(instanceName ? instanceName : "");
-    bridge->guid = copy_text(instantiationToken ? instantiationToken : "");
-    bridge->resources = folder_of_path(resourcePath);
-    if (bridge->name == NULL || bridge->guid == NULL || bridge->resources == NULL)
-        problem = "out of memory";
-    else
-        problem = bridge_start();
-    if (problem != NULL) {
-        refuse_instantiation(instanceName, instanceEnvironment, logMessage, "fmi3InstantiateCoSimulation", problem);
-        free_instance(instance);
-        return NULL;
-    }
-    if (bridge_open(bridge, "fmi3InstantiateCoSimulation") != STATUS_OK) {
-        bridge_close(bridge);
-        free_instance(instance);
-        return NULL;
-    }
-    instance->mode = INSTANTIATED;
-    instance->time = 0.0;
-    return instance;
+    return front_open(&fmi3->instance, &FMI3, "fmi3InstantiateCoSimulation", instanceName, instantiationToken,
+                      problem);
 }
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
@@ -246,11 +172,9 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 
 void fmi3FreeInstance(fmi3Instance c)
 {
-    Instance *instance = entered(c, "fmi3FreeInstance", MASK_fmi3FreeInstance);
-    if (instance == NULL)
-        return;
-    bridge_close(&instance->bridge);
-    free_instance(instance);
+    Instance *instance = front_enter(c, &FMI3, "fmi3FreeInstance", MASK_fmi3FreeInstance);
+    if (instance != NULL)
+        front_close(instance);
 }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCategories,
@@ -266,43 +190,24 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
     ENTER(fmi3EnterInitializationMode);
-    if (!isfinite(startTime) || (stopTimeDefined && !(stopTime >= startTime && stopTime < INFINITY)))
-        return REFUSE(instance, "fmi3EnterInitializationMode: start time %g and stop time %g are not a finite "
-                      "interval", startTime, stopTime);
-    Status status = bridge_setup_experiment(&instance->bridge, "fmi3EnterInitializationMode", startTime,
-                                            stopTimeDefined, stopTime, toleranceDefined, tolerance);
+    Status status = front_setup_experiment(instance, "fmi3EnterInitializationMode", toleranceDefined, tolerance,
+                                           startTime, stopTimeDefined, stopTime);
     if (status >= STATUS_ERROR) /* nothing changed: the instance stays instantiated */
         return (fmi3Status)status;
-    instance->time = startTime;
-    return moved(instance, bridge_enter_initialization(&instance->bridge, "fmi3EnterInitializationMode"),
-                 INITIALIZATION);
+    return (fmi3Status)front_enter_initialization(instance, "fmi3EnterInitializationMode");
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
-{
-    ENTER(fmi3ExitInitializationMode);
-    /* without event mode the instance goes straight to step mode (FMI 3.0.2, 4.2) */
-    return moved(instance, bridge_exit_initialization(&instance->bridge, "fmi3ExitInitializationMode"), STEP_MODE);
-}
-
-fmi3Status fmi3Terminate(fmi3Instance c)
-{
-    ENTER(fmi3Terminate);
-    if (instance->mode == FAILED) {
-        instance->mode = TERMINATED; /* nothing left to finish; the instance may now be freed or reset */
-        return fmi3OK;
+/* the calls that take the instance only, each one call of the core (without event mode,
+ * fmi3ExitInitializationMode leads to step mode: FMI 3.0.2, 4.2) */
+#define PLAIN_CALL(name, call) \
+    fmi3Status name(fmi3Instance c) \
+    { \
+        ENTER(name); \
+        return (fmi3Status)call(instance, #name); \
     }
-    return moved(instance, bridge_terminate(&instance->bridge, "fmi3Terminate"), TERMINATED);
-}
-
-fmi3Status fmi3Reset(fmi3Instance c)
-{
-    ENTER(fmi3Reset);
-    fmi3Status status = moved(instance, bridge_renew(&instance->bridge, "fmi3Reset"), INSTANTIATED);
-    if (status < fmi3Error)
-        instance->time = 0.0; /* a new slave object holds exactly the start values */
-    return status;
-}
+PLAIN_CALL(fmi3ExitInitializationMode, front_exit_initialization)
+PLAIN_CALL(fmi3Terminate, front_terminate)
+PLAIN_CALL(fmi3Reset, front_reset)
 
 /* --- variables ---------------------------------------------------------------------------------- */
 
@@ -324,17 +229,14 @@ static fmi3Status set_values(Instance *instance, const fmi3ValueReference vr[], 
         if (vr[i] == instance->bridge.count)
             return REFUSE(instance, "%s: time (value reference %u) is the independent variable and cannot be set",
                           function, vr[i]);
-    int fixed_open = instance->mode == INSTANTIATED || instance->mode == INITIALIZATION;
-    if (bridge_check_set(&instance->bridge, function, vr, n, values, kind, TYPE_NAMES, fixed_open) != STATUS_OK)
-        return fmi3Error;
-    if (kind != BOOLEAN)
-        return (fmi3Status)bridge_set(&instance->bridge, function, vr, n, values, kind);
+    if (kind != BOOLEAN || values == NULL)
+        return (fmi3Status)front_set(instance, function, vr, n, values, kind);
     int *flags = malloc((n ? n : 1) * sizeof *flags); /* the bridge's Booleans are ints */
     if (flags == NULL)
         return REFUSE(instance, "%s: out of memory", function);
     for (size_t i = 0; i < n; ++i)
         flags[i] = ((const fmi3Boolean *)values)[i];
-    fmi3Status status = (fmi3Status)bridge_set(&instance->bridge, function, vr, n, flags, kind);
+    fmi3Status status = (fmi3Status)front_set(instance, function, vr, n, flags, kind);
     free(flags);
     return status;
 }
@@ -358,15 +260,12 @@ static fmi3Status get_values(Instance *instance, const fmi3ValueReference vr[], 
                 status = get_values(instance, &vr[j], 1, (fmi3Float64 *)values + j, 1, REAL, function);
         return status;
     }
-    if (bridge_check_get(&instance->bridge, function, vr, n, values, kind, TYPE_NAMES) != STATUS_OK)
-        return fmi3Error;
-    int initializing = instance->mode == INITIALIZATION;
-    if (kind != BOOLEAN)
-        return (fmi3Status)bridge_get(&instance->bridge, function, vr, n, values, kind, initializing);
+    if (kind != BOOLEAN || values == NULL)
+        return (fmi3Status)front_get(instance, function, vr, n, values, kind);
     int *flags = malloc((n ? n : 1) * sizeof *flags);
     if (flags == NULL)
         return REFUSE(instance, "%s: out of memory", function);
-    fmi3Status status = (fmi3Status)bridge_get(&instance->bridge, function, vr, n, flags, kind, initializing);
+    fmi3Status status = (fmi3Status)front_get(instance, function, vr, n, flags, kind);
     if (status < fmi3Error) /* a failed get writes nothing */
         for (size_t i = 0; i < n; ++i)
             ((fmi3Boolean *)values)[i] = flags[i] != 0;
@@ -374,46 +273,23 @@ static fmi3Status get_values(Instance *instance, const fmi3ValueReference vr[], 
     return status;
 }
 
-fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 values[],
-                          size_t nValues)
-{
-    ENTER_AS(fmi3GetFloat64, MASK_GET);
-    return get_values(instance, vr, n, values, nValues, REAL, "fmi3GetFloat64");
-}
-
-fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Int32 values[], size_t nValues)
-{
-    ENTER_AS(fmi3GetInt32, MASK_GET);
-    return get_values(instance, vr, n, values, nValues, INTEGER, "fmi3GetInt32");
-}
-
-fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Boolean values[],
-                          size_t nValues)
-{
-    ENTER_AS(fmi3GetBoolean, MASK_GET);
-    return get_values(instance, vr, n, values, nValues, BOOLEAN, "fmi3GetBoolean");
-}
-
-fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 values[],
-                          size_t nValues)
-{
-    ENTER_AS(fmi3SetFloat64, MASK_SET);
-    return set_values(instance, vr, n, values, nValues, REAL, "fmi3SetFloat64");
-}
-
-fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 values[],
-                        size_t nValues)
-{
-    ENTER_AS(fmi3SetInt32, MASK_SET);
-    return set_values(instance, vr, n, values, nValues, INTEGER, "fmi3SetInt32");
-}
-
-fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Boolean values[],
-                          size_t nValues)
-{
-    ENTER_AS(fmi3SetBoolean, MASK_SET);
-    return set_values(instance, vr, n, values, nValues, BOOLEAN, "fmi3SetBoolean");
-}
+/* fmi3Get<type> and fmi3Set<type> of the variables of the bridge's `kind` */
+#define VALUES(type, value_type, kind) \
+    fmi3Status fmi3Get##type(fmi3Instance c, const fmi3ValueReference vr[], size_t n, value_type values[], \
+                             size_t nValues) \
+    { \
+        ENTER_AS(fmi3Get##type, MASK_GET); \
+        return get_values(instance, vr, n, values, nValues, kind, "fmi3Get" #type); \
+    } \
+    fmi3Status fmi3Set##type(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const value_type values[], \
+                             size_t nValues) \
+    { \
+        ENTER_AS(fmi3Set##type, MASK_SET); \
+        return set_values(instance, vr, n, values, nValues, kind, "fmi3Set" #type); \
+    }
+VALUES(Float64, fmi3Float64, REAL)
+VALUES(Int32, fmi3Int32, INTEGER)
+VALUES(Boolean, fmi3Boolean, BOOLEAN)
 
 /* the types this FMU has no variable of: only the empty call succeeds, else the value reference's
  * own type is named */
@@ -486,24 +362,16 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
     if (eventHandlingNeeded) *eventHandlingNeeded = false;
     if (terminateSimulation) *terminateSimulation = false;
     if (earlyReturn) *earlyReturn = false;
-    Instance *instance = entered(c, "fmi3DoStep", MASK_fmi3DoStep);
+    Instance *instance = front_enter(c, &FMI3, "fmi3DoStep", MASK_fmi3DoStep);
     if (instance != NULL && lastSuccessfulTime) *lastSuccessfulTime = instance->time;
     if (instance == NULL)
         return fmi3Error;
     if (eventHandlingNeeded == NULL || terminateSimulation == NULL || earlyReturn == NULL || lastSuccessfulTime == NULL)
         return REFUSE(instance, "fmi3DoStep: an output pointer (eventHandlingNeeded, terminateSimulation, earlyReturn "
                       "or lastSuccessfulTime) is NULL");
-    if (!(communicationStepSize > 0.0 && isfinite(communicationStepSize)))
-        return REFUSE(instance, "fmi3DoStep: the step size %g is not positive and finite", communicationStepSize);
-    if (!bridge_same_time(instance->time, currentCommunicationPoint, communicationStepSize))
-        return REFUSE(instance, "fmi3DoStep: the communication point %.17g s is not the instance's time %.17g s",
-                      currentCommunicationPoint, instance->time);
-    fmi3Status status = moved(instance, bridge_do_step(&instance->bridge, "fmi3DoStep", currentCommunicationPoint,
-                                                       communicationStepSize), STEP_MODE);
-    if (status < fmi3Error) {
-        instance->time = currentCommunicationPoint + communicationStepSize;
-        *lastSuccessfulTime = instance->time;
-    }
+    fmi3Status status = (fmi3Status)front_do_step(instance, "fmi3DoStep", currentCommunicationPoint,
+                                                  communicationStepSize);
+    *lastSuccessfulTime = instance->time; /* the end of the step if it succeeded, else where it began */
     return status;
 }
 
@@ -550,23 +418,18 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
     UNSUPPORTED(fmi3GetVariableDependencies);
 }
 
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns,
-                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
-                                        size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
-{
-    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity,
-        (void)nSensitivity;
-    UNSUPPORTED(fmi3GetDirectionalDerivative);
-}
-
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns,
-                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
-                                    size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
-{
-    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity,
-        (void)nSensitivity;
-    UNSUPPORTED(fmi3GetAdjointDerivative);
-}
+/* the two derivatives, of one signature */
+#define UNSUPPORTED_DERIVATIVE(name) \
+    fmi3Status name(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns, \
+                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, \
+                    fmi3Float64 sensitivity[], size_t nSensitivity) \
+    { \
+        (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity, \
+            (void)nSensitivity; \
+        UNSUPPORTED(name); \
+    }
+UNSUPPORTED_DERIVATIVE(fmi3GetDirectionalDerivative)
+UNSUPPORTED_DERIVATIVE(fmi3GetAdjointDerivative)
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 intervals[],
                                   fmi3IntervalQualifier qualifiers[])
@@ -688,19 +551,18 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clockRe
     UNSUPPORTED(fmi3ActivateModelPartition);
 }
 
-/* --- FMU state: the bridge's (slave_bridge.h), with this front end's mode and time ------------- */
+/* --- FMU state: the bridge's (slave_bridge.h), with the instance's mode and time ---------------- */
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     ENTER(fmi3GetFMUState);
-    return (fmi3Status)bridge_save_state(&instance->bridge, "fmi3GetFMUState", state, instance->mode, instance->time);
+    return (fmi3Status)front_save_state(instance, "fmi3GetFMUState", state);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 {
     ENTER(fmi3SetFMUState);
-    return (fmi3Status)bridge_restore_state(&instance->bridge, "fmi3SetFMUState", state, &instance->mode,
-                                            &instance->time);
+    return (fmi3Status)front_restore_state(instance, "fmi3SetFMUState", state);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
@@ -726,6 +588,6 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedStat
                                    fmi3FMUState *state)
 {
     ENTER(fmi3DeserializeFMUState);
-    return (fmi3Status)bridge_deserialize(&instance->bridge, "fmi3DeserializeFMUState", (const char *)serializedState,
-                                          size, TERMINATED, state);
+    return (fmi3Status)front_deserialize(instance, "fmi3DeserializeFMUState", (const char *)serializedState, size,
+                                         state);
 }

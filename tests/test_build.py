@@ -99,7 +99,7 @@ def test_every_part_of_the_native_layer_compiles_against_the_limited_api_of_pyth
     from cosim_build import native
 
     units = [path for path in (native.SOURCE, *native.CORE) if path.suffix == ".c"]
-    assert [path.name for path in units] == ["fmi2_python.c", "python_loader.c", "slave_bridge.c"]
+    assert [path.name for path in units] == ["fmi2_python.c", "python_loader.c", "slave_bridge.c", "front_end.c"]
     for unit in units:
         completed = subprocess.run(["gcc", "-std=gnu11", "-fsyntax-only", "-Wall", "-Wextra", "-Werror",
                                     "-Wno-deprecated-declarations", "-DCHECK_STABLE_ABI",
@@ -108,12 +108,14 @@ def test_every_part_of_the_native_layer_compiles_against_the_limited_api_of_pyth
 
 
 def test_only_the_python_loader_and_the_bridge_call_python():
-    """The FMI 2.0 front end reaches Python only through the bridge, so an FMI 3.0 front end can share the core."""
+    """The FMI 2.0 front end and the front ends' common part reach Python only through the bridge, so an FMI 3.0
+    front end can share the core."""
     import re
 
     from cosim_build import native
 
-    assert "py." not in native.SOURCE.read_text()
+    for front in (native.SOURCE, native.SOURCE.with_name("front_end.c")):
+        assert "py." not in front.read_text(), front.name
     for part in native.CORE:  # no FMI 2.0 type or function in the core (fmi2Status, fmi2Component, ...)
         assert not re.findall(r"\bfmi2[A-Z]\w*", part.read_text()), part.name
 
