@@ -107,6 +107,7 @@ _Static_assert(sizeof(fmi2ValueReference) == sizeof(unsigned), "value references
 
 static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step complete", "terminated",
                                          "failed"};
+_Static_assert(sizeof MODE_NAMES / sizeof *MODE_NAMES == FAILED + 1, "a name for every mode");
 static const FrontEnd FMI2 = {0x464d5532u /* "FMU2" */, MODE_NAMES, KIND_NAMES};
 
 #define ENTER(function) FRONT_ENTER(&FMI2, function, MASK_##function, fmi2Error)
@@ -114,7 +115,7 @@ static const FrontEnd FMI2 = {0x464d5532u /* "FMU2" */, MODE_NAMES, KIND_NAMES};
 
 /* this front end's instance: the core's, with the host's callbacks */
 typedef struct {
-    Instance instance; /* first: the core's entry check finds it */
+    Instance instance; /* first: the host's pointer is the core's instance (front_enter, front_close) */
     fmi2CallbackFunctions callbacks;
 } Fmi2Instance;
 

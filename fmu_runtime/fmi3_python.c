@@ -67,6 +67,7 @@ _Static_assert(sizeof(fmi3ValueReference) == sizeof(unsigned), "value references
 static const char *const MODE_NAMES[] = {"instantiated", "initialization mode", "step mode", "terminated", "failed"};
 /* the bridge's kinds under their FMI 3.0 names */
 static const char *const TYPE_NAMES[] = {"Float64", "Int32", "Boolean"};
+_Static_assert(sizeof MODE_NAMES / sizeof *MODE_NAMES == FAILED + 1, "a name for every mode");
 static const FrontEnd FMI3 = {0x464d5533u /* "FMU3" */, MODE_NAMES, TYPE_NAMES};
 
 #define ENTER_AS(function, mask) FRONT_ENTER(&FMI3, function, mask, fmi3Error)
@@ -75,7 +76,7 @@ static const FrontEnd FMI3 = {0x464d5533u /* "FMU3" */, MODE_NAMES, TYPE_NAMES};
 
 /* this front end's instance: the core's, with the host's callback */
 typedef struct {
-    Instance instance; /* first: the core's entry check finds it */
+    Instance instance; /* first: the host's pointer is the core's instance (front_enter, front_close) */
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback log_message;
 } Fmi3Instance;
