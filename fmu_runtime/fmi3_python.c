@@ -230,7 +230,7 @@ static fmi3Status set_values(Instance *instance, const fmi3ValueReference vr[], 
         if (vr[i] == instance->bridge.count)
             return REFUSE(instance, "%s: time (value reference %u) is the independent variable and cannot be set",
                           function, vr[i]);
-    if (kind != BOOLEAN || values == NULL)
+    if (kind != BOOLEAN || values == NULL) /* the core refuses NULL values */
         return (fmi3Status)front_set(instance, function, vr, n, values, kind);
     int *flags = malloc((n ? n : 1) * sizeof *flags); /* the bridge's Booleans are ints */
     if (flags == NULL)

@@ -52,6 +52,18 @@ def _spec(folder: Path, identifier: str) -> str:
             f"{int(_tells_state_time(folder))}")
 
 
+def run_scenarios(host: Path, logging_on: int, specs, checks_per_fmu=None) -> subprocess.CompletedProcess:
+    """The scenario host ``host`` run on the FMUs of ``specs`` with ``logging_on``, in the clean environment;
+    it must exit 0, every check held (and, given ``checks_per_fmu``, that many printed for each FMU)."""
+    completed = subprocess.run([str(host), str(logging_on), *specs], capture_output=True, text=True,
+                               env=CLEAN_ENVIRONMENT, timeout=300)
+    assert completed.returncode == 0, completed.stdout + completed.stderr[-2000:]
+    if checks_per_fmu is not None:
+        lines = completed.stdout.splitlines()
+        assert lines[-1] == "0 checks failed" and len(lines) == 1 + len(specs) * checks_per_fmu, lines
+    return completed
+
+
 def _tells_state_time(folder: Path) -> bool:
     """Whether the FMU's slave tells the time its states' model holds (ModelSlave.state_time)."""
     package = (folder / "resources" / "python_package.txt").read_text().strip()
@@ -61,12 +73,8 @@ def _tells_state_time(folder: Path) -> bool:
 @pytest.mark.slow
 @pytest.mark.parametrize("logging_on", [0, 1], ids=["loggingOn false", "loggingOn true"])
 def test_misuse_state_cycles_and_all_fmus_in_one_c_process(hosts, unzipped, logging_on):
-    specs = [_spec(unzipped[name], name) for name in IDENTIFIERS]
-    completed = subprocess.run([str(hosts / "fmi2_scenarios"), str(logging_on), *specs], capture_output=True,
-                               text=True, env=CLEAN_ENVIRONMENT, timeout=300)
-    assert completed.returncode == 0, completed.stdout + completed.stderr[-2000:]
-    lines = completed.stdout.splitlines()
-    assert lines[-1] == "0 checks failed" and len(lines) == 1 + len(IDENTIFIERS) * 22
+    completed = run_scenarios(hosts / "fmi2_scenarios", logging_on,
+                              [_spec(unzipped[name], name) for name in IDENTIFIERS], checks_per_fmu=22)
     # every refusal reached the host's logger, with logging off too: 9 per FMU (wrong GUID and 8 misuses)
     assert completed.stderr.count(" 3] ") >= len(IDENTIFIERS) * 9
 
@@ -91,9 +99,7 @@ def test_a_state_whose_header_time_is_not_its_models_is_refused_in_a_c_host(host
         assert text.count(marker) == 1
         model_slave.write_text(text.replace(marker, STATE_TIME.strip("\n") + "\n\n" + marker))
     assert _tells_state_time(folder)
-    completed = subprocess.run([str(hosts / "fmi2_scenarios"), str(logging_on), _spec(folder, "AirBearingVehicle")],
-                               capture_output=True, text=True, env=CLEAN_ENVIRONMENT, timeout=300)
-    assert completed.returncode == 0, completed.stdout + completed.stderr[-2000:]
+    completed = run_scenarios(hosts / "fmi2_scenarios", logging_on, [_spec(folder, "AirBearingVehicle")])
     assert "AirBearingVehicle a state whose time is not its model's ok" in completed.stdout.splitlines()
     assert "is not its model's time 2" in completed.stderr
 

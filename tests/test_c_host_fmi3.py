@@ -12,7 +12,7 @@ from fmpy import extract, read_model_description
 
 import cosim_build.builder as build
 from tests.test_c_host import (CLEAN_ENVIRONMENT, IDENTIFIERS, _outputs_in_c_host, compile_hosts, hosts,  # noqa: F401
-                               unzip_all, unzipped)
+                               run_scenarios, unzip_all, unzipped)
 from tests.test_fmi3 import ORDER, STEP, Loop
 
 KINDS = {"Float64": "F", "Int32": "I", "Boolean": "B", "Real": "F", "Integer": "I"}
@@ -45,12 +45,8 @@ def _spec(folder: Path, identifier: str) -> str:
 @pytest.mark.slow
 @pytest.mark.parametrize("logging_on", [0, 1], ids=["loggingOn false", "loggingOn true"])
 def test_misuse_state_cycles_and_all_fmi3_fmus_in_one_c_process(hosts3, unzipped3, logging_on):
-    specs = [_spec(unzipped3[name], name) for name in IDENTIFIERS]
-    completed = subprocess.run([str(hosts3 / "fmi3_scenarios"), str(logging_on), *specs], capture_output=True,
-                               text=True, env=CLEAN_ENVIRONMENT, timeout=300)
-    assert completed.returncode == 0, completed.stdout + completed.stderr[-2000:]
-    lines = completed.stdout.splitlines()
-    assert lines[-1] == "0 checks failed" and len(lines) == 1 + len(IDENTIFIERS) * 37, lines
+    completed = run_scenarios(hosts3 / "fmi3_scenarios", logging_on,
+                              [_spec(unzipped3[name], name) for name in IDENTIFIERS], checks_per_fmu=37)
     # every refusal reached the host's logger, with logging off too: 3 instantiations and 16 misuses per FMU
     assert completed.stderr.count(" 3] ") >= len(IDENTIFIERS) * 19
     assert "nValues is 2, but the 1 value references" in completed.stderr

@@ -82,21 +82,11 @@ int main(int argc, char **argv)
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     for (int i = 0; i < count; ++i) {
         Fmu *fmu = &fmus[i];
-        char *folder = strtok(argv[2 + i], ":");
-        fmu->identifier = strtok(NULL, ":");
-        fmu->guid = strtok(NULL, ":");
-        fmu->input = (unsigned)atoi(strtok(NULL, ":"));
-        fmu->parameter = (unsigned)atoi(strtok(NULL, ":"));
-        fmu->output = (unsigned)atoi(strtok(NULL, ":"));
-        fmu->time_checked = atoi(strtok(NULL, ":"));
-        char path[4096];
-        snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", folder, fmu->identifier);
-        snprintf(fmu->resources, sizeof fmu->resources, "file://%s/resources", folder);
-        fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-        if (fmu->library == NULL) {
-            fprintf(stderr, "dlopen failed: %s\n", dlerror());
-            return 3;
-        }
+        Spec spec = read_spec(argv[2 + i], 4, "linux64");
+        fmu->library = spec.library, fmu->identifier = spec.identifier, fmu->guid = spec.token;
+        fmu->input = (unsigned)spec.numbers[0], fmu->parameter = (unsigned)spec.numbers[1];
+        fmu->output = (unsigned)spec.numbers[2], fmu->time_checked = (int)spec.numbers[3];
+        snprintf(fmu->resources, sizeof fmu->resources, "file://%s/resources", spec.folder);
         fmu->instantiate = symbol(fmu->library, "fmi2Instantiate");
         fmu->setup = symbol(fmu->library, "fmi2SetupExperiment");
         fmu->enter = symbol(fmu->library, "fmi2EnterInitializationMode");

@@ -116,15 +116,10 @@ int main(void)
         unsigned x, y;
         char value[64];
         if (sscanf(line, "fmu %4095s %255s %255s", folder, identifier, token) == 3 && n_fmus < MAX) {
-            char path[8192], resources[8192];
-            snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", folder, identifier);
+            char resources[8192];
             snprintf(resources, sizeof resources, "%s/resources/", folder);
             Fmu *fmu = &fmus[n_fmus++];
-            fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-            if (fmu->library == NULL) {
-                fprintf(stderr, "dlopen failed: %s\n", dlerror());
-                return 3;
-            }
+            fmu->library = open_library(folder, "x86_64-linux", identifier);
             load_fmi3(fmu->library, &fmu->f);
             fmu->c = fmu->f.instantiate(identifier, token, resources, fmi3False, fmi3False, fmi3False, fmi3False,
                                         NULL, 0, NULL, logger, NULL);

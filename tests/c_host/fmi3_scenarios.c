@@ -71,22 +71,11 @@ int main(int argc, char **argv)
     Fmu *fmus = calloc((size_t)count, sizeof *fmus);
     for (int i = 0; i < count; ++i) {
         Fmu *fmu = &fmus[i];
-        char *folder = strtok(argv[2 + i], ":");
-        fmu->identifier = strtok(NULL, ":");
-        fmu->token = strtok(NULL, ":");
-        fmu->input = (fmi3ValueReference)atol(strtok(NULL, ":"));
-        fmu->parameter = (fmi3ValueReference)atol(strtok(NULL, ":"));
-        fmu->output = (fmi3ValueReference)atol(strtok(NULL, ":"));
-        fmu->boolean = atol(strtok(NULL, ":"));
-        fmu->int32 = atol(strtok(NULL, ":"));
-        char path[4096];
-        snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", folder, fmu->identifier);
-        snprintf(fmu->resources, sizeof fmu->resources, "%s/resources/", folder); /* a plain path in FMI 3.0 */
-        fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-        if (fmu->library == NULL) {
-            fprintf(stderr, "dlopen failed: %s\n", dlerror());
-            return 3;
-        }
+        Spec spec = read_spec(argv[2 + i], 5, "x86_64-linux");
+        fmu->library = spec.library, fmu->identifier = spec.identifier, fmu->token = spec.token;
+        fmu->input = (fmi3ValueReference)spec.numbers[0], fmu->parameter = (fmi3ValueReference)spec.numbers[1];
+        fmu->output = (fmi3ValueReference)spec.numbers[2], fmu->boolean = spec.numbers[3], fmu->int32 = spec.numbers[4];
+        snprintf(fmu->resources, sizeof fmu->resources, "%s/resources/", spec.folder); /* a plain path in FMI 3.0 */
         load_fmi3(fmu->library, &fmu->f);
         void *environment = (void *)fmu->identifier;
         int before = errors_logged;
