@@ -37,7 +37,7 @@ range and :math:`y = \pm\theta_r + \sigma n` (saturated) beyond it.
 
 import math
 from dataclasses import dataclass
-from math import isfinite
+from math import inf, isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -131,13 +131,17 @@ class Autocollimator:
     def __init__(self, parameters=None, attitude=0.0):
         self.parameters = AutocollimatorParameters() if parameters is None else parameters
         self.parameters.validate()
-        self._noise = GaussianNoise(self.parameters.seed)
+        p = self.parameters
+        # read at every step: the parameters are frozen, so the optics' constants are taken once
+        self._half_height, self._focal_length = p.spot_half_height, p.focal_length
+        self._dynamic_range, self._noise_rms = p.dynamic_range, p.noise_rms
+        self._noise = GaussianNoise(p.seed)
         self.time = 0.0
         # the output at the start is already a measurement of the initial attitude
         self._measure(require_finite_input("attitude", attitude, "rad"))
 
     def _set_optics(self, attitude):
-        """Compute the spot position, detector energies, signal and in_range flag.
+        """Compute the detector signal and the in_range flag (the spot's position and energies on demand).
 
         The two energies share the part of the spot that straddles the axis
         symmetrically, which cancels in E_up - E_low.  Subtracting the two
@@ -147,16 +151,32 @@ class Autocollimator:
         and E_up - E_low = d_c / w exactly in exact arithmetic.
         """
         self._attitude = attitude
-        half_height = self.parameters.spot_half_height
-        displacement = 2.0 * attitude * self.parameters.focal_length
-        clipped = min(max(displacement, -half_height), half_height)
-        spot_width = 2.0 * half_height
-        self.spot_displacement = displacement
-        self.upper_energy = (half_height + clipped) / spot_width
-        self.lower_energy = (half_height - clipped) / spot_width
+        half_height = self._half_height
+        displacement = 2.0 * attitude * self._focal_length
         # (E_up - E_low) / (E_up + E_low) with E_up + E_low = 1 (whole spot on the detectors).
-        self.detector_signal = clipped / half_height
+        self.detector_signal = self._clipped(displacement) / half_height
         self.in_range = abs(displacement) <= half_height
+
+    def _clipped(self, displacement):
+        """``clip(d, -w, w)``, as ``min(max(d, -w), w)`` picks (written as comparisons: it runs every step)."""
+        half_height = self._half_height
+        return -half_height if displacement < -half_height else (half_height if displacement > half_height
+                                                                 else displacement)
+
+    @property
+    def spot_displacement(self):
+        """Spot displacement d = 2 q f on the focal plane [m]."""
+        return 2.0 * self._attitude * self._focal_length
+
+    @property
+    def upper_energy(self):
+        """Fraction E_up = (w + d_c) / 2w of the spot power on the upper detector."""
+        return (self._half_height + self._clipped(self.spot_displacement)) / (2.0 * self._half_height)
+
+    @property
+    def lower_energy(self):
+        """Fraction E_low = (w - d_c) / 2w of the spot power on the lower detector."""
+        return (self._half_height - self._clipped(self.spot_displacement)) / (2.0 * self._half_height)
 
     def step(self, time, step_size, attitude):
         """Measure ``attitude`` [rad] and add a fresh noise sample.
@@ -178,9 +198,12 @@ class Autocollimator:
             If the time at the end of the step would not be finite (every other output is, see
             :meth:`AutocollimatorParameters.validate`).
         """
-        time = require_finite_input("time", time, "s")
-        step_size = require_step_size(step_size)
-        attitude = require_finite_input("attitude", attitude, "rad")
+        # every step's inputs are floats and finite: one test of the three, the named checks only otherwise
+        if not (type(time) is type(step_size) is type(attitude) is float and isfinite(time + attitude)
+                and 0.0 < step_size < inf):
+            time = require_finite_input("time", time, "s")
+            step_size = require_step_size(step_size)
+            attitude = require_finite_input("attitude", attitude, "rad")
         end = time + step_size
         if not isfinite(end):  # checked before the draw: a refused step leaves the generator where it was
             require_finite_result("time", end, "s")
@@ -192,7 +215,7 @@ class Autocollimator:
         # A sample is drawn even with zero noise so the generator sequence
         # does not depend on noise_rms.
         noise = self._noise.normal()
-        self.measurement = self.detector_signal * self.parameters.dynamic_range + self.parameters.noise_rms * noise
+        self.measurement = self.detector_signal * self._dynamic_range + self._noise_rms * noise
 
     def get_state(self):
         """Return the complete model state as a JSON-serializable dict."""

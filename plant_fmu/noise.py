@@ -20,6 +20,7 @@ value is part of the saved state.
 """
 
 import math
+from math import cos as _cos, log as _log, sin as _sin, sqrt as _sqrt
 
 from fmu_runtime.errors import ParameterError, require_model_tag, require_seed
 
@@ -55,6 +56,25 @@ def splitmix64(state):
     return state, mixed ^ (mixed >> 31)
 
 
+def _xoshiro256(s0, s1, s2, s3):
+    """``(output, s0, s1, s2, s3)``: one step of xoshiro256** from the state words, as the reference C code.
+
+    The output is ``rotl(s1 * 5, 7) * 9`` (mod 2**64); the state update is the
+    xorshift/rotate linear map.  One function serves :meth:`GaussianNoise.next_uint64`
+    and the two draws of :meth:`GaussianNoise.normal` (a rotation needs the
+    product reduced mod 2**64, the multiplication by 9 does not: only the low
+    64 bits of a factor reach the low 64 bits of a product).
+    """
+    product = (s1 * 5) & UINT64_MASK
+    shifted = (s1 << 17) & UINT64_MASK
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    return (((product << 7) | (product >> 57)) * 9) & UINT64_MASK, s0, s1, s2 ^ shifted, \
+        ((s3 << 45) | (s3 >> 19)) & UINT64_MASK
+
+
 class GaussianNoise:
     """Seeded source of standard normal variates with a JSON-serializable state.
 
@@ -80,27 +100,14 @@ class GaussianNoise:
         for _ in range(4):
             splitmix_state, word = splitmix64(splitmix_state)
             words.append(word)
-        self._s0, self._s1, self._s2, self._s3 = words
+        self._words = tuple(words)
         self._spare = 0.0
         self._has_spare = False
 
     def next_uint64(self):
-        """Return the next 64-bit output of xoshiro256** and advance the state.
-
-        The output is ``rotl(s1 * 5, 7) * 9`` (mod 2**64); the state update is
-        the xorshift/rotate linear map of the reference C implementation.
-        """
-        s0, s1, s2, s3 = self._s0, self._s1, self._s2, self._s3
-        product = (s1 * 5) & UINT64_MASK
-        result = ((((product << 7) | (product >> 57)) & UINT64_MASK) * 9) & UINT64_MASK
-        shifted = (s1 << 17) & UINT64_MASK
-        s2 ^= s0
-        s3 ^= s1
-        s1 ^= s2
-        s0 ^= s3
-        s2 ^= shifted
-        s3 = ((s3 << 45) | (s3 >> 19)) & UINT64_MASK
-        self._s0, self._s1, self._s2, self._s3 = s0, s1, s2, s3
+        """Return the next 64-bit output of xoshiro256** and advance the state."""
+        result, *words = _xoshiro256(*self._words)
+        self._words = tuple(words)
         return result
 
     def uniform(self):
@@ -108,30 +115,37 @@ class GaussianNoise:
         return (self.next_uint64() >> 11) * UNIT_INTERVAL_SCALE
 
     def normal(self):
-        """Return a standard normal variate (mean 0, variance 1) by Box-Muller."""
+        """Return a standard normal variate (mean 0, variance 1) by Box-Muller.
+
+        The two uniforms of a pair are the next two outputs, drawn here without
+        going through :meth:`uniform` (the same operations on the same words).
+        """
         if self._has_spare:
             self._has_spare = False
             return self._spare
+        first, s0, s1, s2, s3 = _xoshiro256(*self._words)
+        second, s0, s1, s2, s3 = _xoshiro256(s0, s1, s2, s3)
+        self._words = s0, s1, s2, s3
         # 1 - u lies in (0, 1], so the logarithm is always finite.
-        radius = math.sqrt(-2.0 * math.log(1.0 - self.uniform()))
-        angle = TWO_PI * self.uniform()
-        self._spare = radius * math.sin(angle)
+        radius = _sqrt(-2.0 * _log(1.0 - (first >> 11) * UNIT_INTERVAL_SCALE))
+        angle = TWO_PI * ((second >> 11) * UNIT_INTERVAL_SCALE)
+        self._spare = radius * _sin(angle)
         self._has_spare = True
-        return radius * math.cos(angle)
+        return radius * _cos(angle)
 
     def mark(self):
         """Return the generator's position, for :meth:`rewind` (cheaper than :meth:`get_state`)."""
-        return self._s0, self._s1, self._s2, self._s3, self._spare, self._has_spare
+        return self._words, self._spare, self._has_spare
 
     def rewind(self, mark):
         """Go back to a position of :meth:`mark`: the draws since are made again, bit for bit."""
-        self._s0, self._s1, self._s2, self._s3, self._spare, self._has_spare = mark
+        self._words, self._spare, self._has_spare = mark
 
     def get_state(self):
         """Return the complete generator state as a JSON-serializable dict."""
         return {
             "model": "GaussianNoise",
-            "words": [self._s0, self._s1, self._s2, self._s3],
+            "words": list(self._words),
             "spare": self._spare,
             "has_spare": self._has_spare,
         }
@@ -164,6 +178,6 @@ class GaussianNoise:
         spare = float(state["spare"])
         if not abs(spare) < LARGEST_NORMAL:  # also refuses NaN
             raise ParameterError(f"state spare must be a normal variate, below {LARGEST_NORMAL} in size, got {spare!r}")
-        self._s0, self._s1, self._s2, self._s3 = words
+        self._words = tuple(words)
         self._spare = spare
         self._has_spare = bool(state["has_spare"])

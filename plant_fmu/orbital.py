@@ -80,8 +80,9 @@ disturbance torque held over each substep, as in :mod:`plant_fmu.vehicle` (:mod:
 """
 
 import math
+from math import atan2 as _atan2, cos as _cos, sin as _sin, sqrt as _sqrt
 
-from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters, gravity_difference
+from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters, gravity_difference_function
 from plant_fmu.planar_body import PlanarBody
 
 __all__ = ["OrbitalSubsatellite"]
@@ -149,24 +150,25 @@ class OrbitalSubsatellite(PlanarBody):
     def _build_dynamics(self):
         """The right-hand side with the parameters bound as closure constants (see :mod:`plant_fmu.vehicle`)."""
         p = self.parameters
-        mu, radius = p.gravitational_parameter, p.orbit_radius
+        radius = p.orbit_radius
         n = p.orbital_rate
-        n2, two_n = n * n, 2.0 * n
+        # negated once (exact) where the equations negate a constant
+        n2, two_n, negative_two_n = n * n, 2.0 * n, -(2.0 * n)
         inverse_mass, inverse_inertia = 1.0 / p.mass, 1.0 / p.inertia
-        gradient_factor = 1.5 * p.inertia_difference
+        negative_gradient_factor = -(1.5 * p.inertia_difference)
         stiffness, damping, length = p.tether_stiffness, p.tether_damping, p.tether_length
-        arm = p.attach_arm
+        negative_arm = -p.attach_arm
         constant_torque = p.disturbance_torque
         turntable_rate = p.turntable_rate
         cos, sin, sqrt, atan2 = math.cos, math.sin, math.sqrt, math.atan2
-        difference = gravity_difference
+        difference = gravity_difference_function(p.gravitational_parameter, radius)
 
         def dynamics(time, position_x, position_y, pitch, velocity_x, velocity_y, rate, lever, disturbance):
             """Return (ax, ay, alpha, tension, tether_torque, gravity_torque, attach_x, attach_y, attach_angle)."""
             attach_angle = pitch + turntable_rate * time
             cos_a, sin_a = cos(attach_angle), sin(attach_angle)
-            offset_x = -arm * cos_a - lever * sin_a
-            offset_y = -arm * sin_a + lever * cos_a
+            offset_x = negative_arm * cos_a - lever * sin_a
+            offset_y = negative_arm * sin_a + lever * cos_a
             attach_x, attach_y = position_x + offset_x, position_y + offset_y
             span = sqrt(attach_x * attach_x + attach_y * attach_y)
             tension = 0.0
@@ -176,16 +178,17 @@ class OrbitalSubsatellite(PlanarBody):
                     attach_rate = rate + turntable_rate
                     span_rate = (attach_x * (velocity_x - attach_rate * offset_y)
                                  + attach_y * (velocity_y + attach_rate * offset_x)) / span
-                    tension = max(0.0, tension + damping * span_rate)
-            tension_per_span = tension / span
-            force_x, force_y = -tension_per_span * attach_x, -tension_per_span * attach_y
+                    damped = tension + damping * span_rate
+                    tension = damped if damped > 0.0 else 0.0  # max(0.0, damped), as max picks
+            negative_tension_per_span = -(tension / span)
+            force_x, force_y = negative_tension_per_span * attach_x, negative_tension_per_span * attach_y
             tether_torque = offset_x * force_y - offset_y * force_x
-            dgx, dgy, inverse_cube = difference(mu, radius, position_x, position_y)
+            dgx, dgy, inverse_cube = difference(position_x, position_y)
             vertical = atan2(-position_y, radius - position_x)
-            gravity_torque = -gradient_factor * inverse_cube * sin(2.0 * (pitch - vertical))
+            gravity_torque = negative_gradient_factor * inverse_cube * sin(2.0 * (pitch - vertical))
             return (
                 two_n * velocity_y + n2 * position_x + dgx + force_x * inverse_mass,
-                -two_n * velocity_x + n2 * position_y + dgy + force_y * inverse_mass,
+                negative_two_n * velocity_x + n2 * position_y + dgy + force_y * inverse_mass,
                 (tether_torque + gravity_torque + constant_torque + disturbance) * inverse_inertia,
                 tension,
                 tether_torque,
@@ -217,15 +220,15 @@ class OrbitalSubsatellite(PlanarBody):
     def _outputs(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance):
         """The values of ``OUTPUTS`` at a state."""
         p = self.parameters
-        lever = attach_point + p.cm_offset
+        lever = attach_point + self._cm_offset
         (_, _, _, tension, tether_torque, gravity_torque, attach_x, attach_y,
          attach_angle) = self._dynamics(time, px, py, q, vx, vy, w, lever, disturbance)
         reference = p.reference_angle(time)
-        tether_angle = math.atan2(attach_y, attach_x)
+        tether_angle = _atan2(attach_y, attach_x)
         line_of_action_angle = tether_angle - attach_angle
-        moment_arm = lever * math.cos(line_of_action_angle) + p.attach_arm * math.sin(line_of_action_angle)
+        moment_arm = lever * _cos(line_of_action_angle) + p.attach_arm * _sin(line_of_action_angle)
         # the span as the dynamics compute it: math.hypot's last bit changed in CPython 3.10 (issue 21, item 5)
-        stretch = math.sqrt(attach_x * attach_x + attach_y * attach_y) - p.tether_length
+        stretch = _sqrt(attach_x * attach_x + attach_y * attach_y) - p.tether_length
         return (tension, tether_torque, gravity_torque, q, reference, q - reference, w - p.reference_rate,
                 tether_angle, line_of_action_angle, moment_arm, stretch,
                 px - reference_x, py)

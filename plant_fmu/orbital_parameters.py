@@ -3,13 +3,15 @@
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
+from math import sqrt as _sqrt
 
 from fmu_runtime.errors import ParameterError, require_finite, require_non_negative, require_positive, require_seed
 from fmu_runtime.units import ARCSEC
 from plant_fmu.vehicle import DEFAULT_MASS
 
 
-__all__ = ["OrbitalSubsatelliteParameters", "gravity_difference"]
+__all__ = ["OrbitalSubsatelliteParameters", "gravity_difference", "gravity_difference_function"]
 
 # The Earth: WGS-84 (NIMA TR8350.2, 3rd ed., 2000), GM including the atmosphere, and the semi-major axis.
 EARTH_GRAVITATIONAL_PARAMETER = 3.986004418e14  # m^3/s^2
@@ -64,11 +66,23 @@ def gravity_difference(mu, radius, x, y):
     :math:`f = q(3 + 3q + q^2)/(1 + (1+q)^{3/2}) = (1+q)^{3/2} - 1` and
     :math:`\Delta g = -\mu(\rho - f s)/|d|^3`, :math:`|d|^3 = R_0^3 (1+q)^{3/2}`.
     """
-    q = (x * (x - 2.0 * radius) + y * y) / (radius * radius)
-    cube = (1.0 + q) * math.sqrt(1.0 + q)
-    f = q * (3.0 + q * (3.0 + q)) / (1.0 + cube)
-    inverse_cube = mu / (radius**3 * cube)
-    return -inverse_cube * (x + f * radius), -inverse_cube * y, inverse_cube
+    return gravity_difference_function(mu, radius)(x, y)
+
+
+def gravity_difference_function(mu, radius):
+    """``difference(x, y)``: :func:`gravity_difference` for one ``mu`` and ``radius``, its powers of the radius
+    computed once (the same numbers: the right-hand side evaluates it four times per substep)."""
+    two_radius, radius_squared, radius_cubed = 2.0 * radius, radius * radius, radius**3
+
+    def difference(x, y):
+        q = (x * (x - two_radius) + y * y) / radius_squared
+        cube = (1.0 + q) * _sqrt(1.0 + q)
+        f = q * (3.0 + q * (3.0 + q)) / (1.0 + cube)
+        inverse_cube = mu / (radius_cubed * cube)
+        negative = -inverse_cube  # -mu / |d|^3, negated once (exact)
+        return negative * (x + f * radius), negative * y, inverse_cube
+
+    return difference
 
 
 @dataclass(frozen=True)
@@ -200,12 +214,13 @@ class OrbitalSubsatelliteParameters:
         if abs(require_finite("target_angle", self.target_angle, "rad")) >= math.pi / 2.0:
             raise ParameterError(f"target_angle must be within (-pi/2, pi/2) rad, got {self.target_angle!r} rad")
 
-    @property
+    # the derived values a step reads are computed once per (frozen) parameter set: cached, not recomputed
+    @cached_property
     def orbit_radius(self):
         """R0 = R_E + h [m]."""
         return self.earth_radius + self.altitude
 
-    @property
+    @cached_property
     def orbital_rate(self):
         """n = sqrt(mu / R0^3) [rad/s]."""
         return math.sqrt(self.gravitational_parameter / self.orbit_radius**3)
@@ -245,7 +260,7 @@ class OrbitalSubsatelliteParameters:
         # added only when set: 0.0 + (-0.0) would turn the reference's -0.0 at t = 0 into +0.0
         return angle + self.target_angle if self.target_angle else angle
 
-    @property
+    @cached_property
     def reference_rate(self):
         return -self.orbital_rate if self.inertial_pointing else 0.0
 
@@ -253,7 +268,7 @@ class OrbitalSubsatelliteParameters:
         """beta(t): the table's angle on the body, n t with the turntable in inertial pointing [rad]."""
         return self.orbital_rate * time if (self.turntable and self.inertial_pointing) else 0.0
 
-    @property
+    @cached_property
     def turntable_rate(self):
         return self.orbital_rate if (self.turntable and self.inertial_pointing) else 0.0
 

@@ -25,7 +25,7 @@ refused before the model changes (:class:`fmu_runtime.errors.ResultError`).
 """
 
 import math
-from math import hypot, isfinite
+from math import hypot, inf, isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -135,6 +135,10 @@ class PlanarBody:
         parameters.validate()
         self.parameters = parameters
         self._dynamics = self._build_dynamics()
+        # read at every step: the parameters are frozen, so their values are taken once
+        self._cm_offset = parameters.cm_offset
+        self._drawn = parameters.disturbance_torque_psd > 0.0
+        self._plan = (None,)  # no step size planned yet (see _step_plan)
         self.initialize(attach_point)
 
     def initialize(self, attach_point=0.0):
@@ -175,6 +179,14 @@ class PlanarBody:
         """Return the number of RK4 substeps for ``step_size`` [s] (:func:`substep_count` with ``max_step``)."""
         return substep_count(step_size, self.parameters.max_step)
 
+    def _step_plan(self, step_size):
+        """``(step_size, count, h, h/2, h/6, disturbance rms)`` of a step: what :meth:`step` reuses while the step
+        size stays the same (the same numbers from the same operations, once instead of at every step)."""
+        count = self.substep_count(step_size)
+        h = step_size / count
+        # a white torque of intensity S held over h has variance S / h
+        return step_size, count, h, 0.5 * h, h / 6.0, math.sqrt(self.parameters.disturbance_torque_psd / h)
+
     def step(self, time, step_size, attach_point):
         """Advance from ``time`` by ``step_size`` [s] with the attach point ``attach_point`` [m] held.
 
@@ -187,18 +199,21 @@ class PlanarBody:
         ResultError
             If a result would not be finite; the model is left as it was.
         """
-        time = require_finite_input("time", time, "s")
-        step_size = require_step_size(step_size)
-        attach_point = require_finite_input("attach_point", attach_point, "m")
-        count = substep_count(step_size, self.parameters.max_step)
-        h = step_size / count
-        half_h, sixth_h = 0.5 * h, h / 6.0
-        lever = attach_point + self.parameters.cm_offset
-        psd = self.parameters.disturbance_torque_psd
-        disturbance_rms = math.sqrt(psd / h)  # a white torque of intensity S held over h has variance S / h
+        # every step's inputs are floats and finite: one test of the three, the named checks only otherwise
+        if not (type(time) is type(step_size) is type(attach_point) is float and isfinite(time + attach_point)
+                and 0.0 < step_size < inf):
+            time = require_finite_input("time", time, "s")
+            step_size = require_step_size(step_size)
+            attach_point = require_finite_input("attach_point", attach_point, "m")
+        plan = self._plan
+        if plan[0] != step_size:
+            plan = self._plan = self._step_plan(step_size)
+        _, count, h, half_h, sixth_h, disturbance_rms = plan
+        lever = attach_point + self._cm_offset
         noise = self._noise
+        drawn = self._drawn
         # where the generator was before this step's draws, to take them back if the step is refused
-        mark = noise.mark() if psd > 0.0 else None
+        mark = noise.mark() if drawn else None
         normal = noise.normal
         f = self._dynamics
         disturbance = 0.0
@@ -207,7 +222,7 @@ class PlanarBody:
         for index in range(count):
             t = time + index * h
             t_half = t + half_h
-            if psd > 0.0:
+            if drawn:
                 disturbance = disturbance_rms * normal()
             a1x, a1y, a1w = f(t, px, py, q, vx, vy, w, lever, disturbance)[:3]
             vx2, vy2, w2 = vx + half_h * a1x, vy + half_h * a1y, w + half_h * a1w

@@ -55,7 +55,8 @@ held over the step, integrated exactly:
 
 import math
 from dataclasses import dataclass
-from math import isfinite
+from functools import cached_property
+from math import inf, isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -137,12 +138,13 @@ class StepperTableParameters:
                 f"initial_position must lie within +/-travel_limit ({travel_limit!r} m), got {position!r} m"
             )
 
-    @property
+    # derived values a step reads, computed once per (frozen) parameter set
+    @cached_property
     def acceleration(self):
         """A = v / t_a [m/s^2]; infinite with ``acceleration_time = 0``."""
         return self.slew_speed / self.acceleration_time if self.acceleration_time > 0.0 else math.inf
 
-    @property
+    @cached_property
     def limit_steps(self):
         """Largest whole number of resolution steps within the travel limit."""
         return math.floor(self.travel_limit / self.resolution * (1.0 + GRID_ROUNDING_TOLERANCE))
@@ -155,12 +157,26 @@ def quantize_target(command, parameters):
     multiple of the resolution that lies within the limit; ``saturated`` is
     True when the command was beyond the travel limit.
     """
-    limit = parameters.travel_limit
-    saturated = abs(command) > limit
-    clipped = min(max(command, -limit), limit)
-    limit_steps = parameters.limit_steps
-    steps = min(max(round(clipped / parameters.resolution), -limit_steps), limit_steps)
-    return steps * parameters.resolution, saturated
+    return _quantizer(parameters)(command)
+
+
+def _quantizer(parameters):
+    """:func:`quantize_target` for one set of ``parameters``: ``quantize(command) -> (target, saturated)``.
+
+    The clips are ``min(max(x, low), high)`` written as comparisons (what ``min`` and ``max`` return, without
+    their calls: a step quantizes every command).
+    """
+    limit, resolution, limit_steps = parameters.travel_limit, parameters.resolution, parameters.limit_steps
+    low, lowest = -limit, -limit_steps
+
+    def quantize(command):
+        saturated = abs(command) > limit
+        clipped = low if command < low else (limit if command > limit else command)
+        steps = round(clipped / resolution)
+        steps = lowest if steps < lowest else (limit_steps if steps > limit_steps else steps)
+        return steps * resolution, saturated
+
+    return quantize
 
 
 def move_duration(distance, parameters=None):
@@ -248,6 +264,8 @@ class StepperTable:
     def __init__(self, parameters=None):
         self.parameters = StepperTableParameters() if parameters is None else parameters
         self.parameters.validate()
+        self._quantize = _quantizer(self.parameters)
+        self._arrival_tolerance = ARRIVAL_TOLERANCE * self.parameters.resolution  # [m]
         self.time = 0.0
         self.position = float(self.parameters.initial_position)
         self.velocity = 0.0
@@ -275,9 +293,12 @@ class StepperTable:
         ResultError
             If the velocity or the time at the end of the step would not be finite; the table is left as it was.
         """
-        time = require_finite_input("time", time, "s")
-        step_size = require_step_size(step_size)
-        command = require_finite_input("command", command, "m")
+        # every step's inputs are floats and finite: one test of the three, the named checks only otherwise
+        if not (type(time) is type(step_size) is type(command) is float and isfinite(time + command)
+                and 0.0 < step_size < inf):
+            time = require_finite_input("time", time, "s")
+            step_size = require_step_size(step_size)
+            command = require_finite_input("command", command, "m")
         p = self.parameters
         start = self.position
         rate = 0.0
@@ -287,14 +308,14 @@ class StepperTable:
             target = min(max(command, -limit), limit)
             position = target + (start - target) * math.exp(-step_size / p.time_constant)
         else:
-            target, saturated = quantize_target(command, p)
+            target, saturated = self._quantize(command)
             if p.acceleration_time > 0.0:
                 position, rate = _ramped_move(start, self.rate, target, p.slew_speed, p.acceleration, step_size,
-                                              ARRIVAL_TOLERANCE * p.resolution)
+                                              self._arrival_tolerance)
             else:
                 remaining = target - start
                 reach = p.slew_speed * step_size
-                if abs(remaining) <= reach + ARRIVAL_TOLERANCE * p.resolution:
+                if abs(remaining) <= reach + self._arrival_tolerance:
                     # Land exactly on the target so that arrival is an exact test.
                     position = target
                 else:

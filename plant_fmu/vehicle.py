@@ -37,6 +37,7 @@ the disturbance torque held constant over each internal substep
 
 import math
 from dataclasses import dataclass
+from math import atan2 as _atan2
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -231,7 +232,7 @@ class AirBearingVehicle(PlanarBody):
         tilt_gravity = p.tilt_gravity
         stiffness = p.spring_stiffness
         unstretched_span = p.tether_length + p.spring_free_length
-        arm = p.attach_arm
+        negative_arm = -p.attach_arm  # -a, negated once (exact) rather than at every call
         translational_damping = p.translational_damping
         rotational_damping = p.rotational_damping
         cos, sin, sqrt = math.cos, math.sin, math.sqrt
@@ -244,8 +245,8 @@ class AirBearingVehicle(PlanarBody):
             cos_q = cos(attitude)
             sin_q = sin(attitude)
             # Attach point relative to the mass center, world axes: R(q) (-a, lever).
-            offset_x = -arm * cos_q - lever * sin_q
-            offset_y = -arm * sin_q + lever * cos_q
+            offset_x = negative_arm * cos_q - lever * sin_q
+            offset_y = negative_arm * sin_q + lever * cos_q
             dx = -(position_x + offset_x)
             dy = -(position_y + offset_y)
             span = sqrt(dx * dx + dy * dy)
@@ -290,9 +291,9 @@ class AirBearingVehicle(PlanarBody):
     def _outputs(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance):
         """The values of ``OUTPUTS`` at a state."""
         _, _, _, tension, tether_torque, dx, dy = self._dynamics(
-            time, px, py, q, vx, vy, w, attach_point + self.parameters.cm_offset, disturbance)
+            time, px, py, q, vx, vy, w, attach_point + self._cm_offset, disturbance)
         # The angle from e = -X to d is atan2(e x d, e . d) = atan2(-dy, -dx).
-        return tension, tether_torque, q, w, px - reference_x, py, math.atan2(-dy, -dx)
+        return tension, tether_torque, q, w, px - reference_x, py, _atan2(-dy, -dx)
 
     def energy(self):
         r"""Return the mechanical energy [J] for the current attach point.
