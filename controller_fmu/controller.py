@@ -7,6 +7,7 @@ per sample period ``T``.  The equations are in ``README.md`` and
 from __future__ import annotations
 
 import math
+from math import hypot, isfinite
 from typing import Dict, List
 
 from .design import ControllerDesign, Gains, design
@@ -117,7 +118,9 @@ class PointingController:
         ResultError
             If a result (named as the FMU's output) would not be finite.
         """
-        y = require_measurement(measurement)
+        # a float within the bound: one test, the named check only otherwise
+        y = (measurement if type(measurement) is float and -MEASUREMENT_BOUND <= measurement <= MEASUREMENT_BOUND
+             else require_measurement(measurement))
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise InputError(f"count must be a positive integer, got {count!r}")
         gains, period = self.gains, self.params.sample_period
@@ -141,11 +144,12 @@ class PointingController:
             attach_point = command
             command = -(k_attitude * q + k_rate * rate + k_integral * integral + k_attach_point * attach_point)
             samples += 1
-        for name, value, unit in (("command", command, "m"), ("attitude_prior", prior_q, "rad"),
-                                  ("attitude_estimate", q, "rad"), ("rate_estimate", rate, "rad/s"),
-                                  ("cm_estimate", 0.0 - d, "m"), ("innovation", innovation, "rad"),
-                                  ("integral", integral, "rad.s")):
-            require_finite_result(name, value, unit)
+        if not isfinite(hypot(command, prior_q, q, rate, d, innovation, integral)):  # one test of all, inline
+            for name, value, unit in (("command", command, "m"), ("attitude_prior", prior_q, "rad"),
+                                      ("attitude_estimate", q, "rad"), ("rate_estimate", rate, "rad/s"),
+                                      ("cm_estimate", 0.0 - d, "m"), ("innovation", innovation, "rad"),
+                                      ("integral", integral, "rad.s")):
+                require_finite_result(name, value, unit)
         self._estimate = [q, rate, d]
         self.attitude_prior, self.innovation, self.integral = prior_q, innovation, integral
         self.attach_point_state, self.command, self.sample_count = attach_point, command, samples

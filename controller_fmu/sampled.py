@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import math
+from math import ceil as _ceil
+from operator import attrgetter
 
-from controller_fmu.controller import PointingController, require_measurement
+from controller_fmu.controller import MEASUREMENT_BOUND, PointingController, require_measurement
 from controller_fmu.design import ControllerDesign
 from fmu_runtime.errors import InputError, require_finite_input, require_finite_result
 
@@ -19,6 +21,7 @@ MAX_SAMPLES_PER_STEP = 1_000_000
 
 OUTPUTS = ("command", "attitude_prior", "attitude_estimate", "rate_estimate",
            "cm_estimate", "innovation", "integral")
+_read_outputs = attrgetter(*OUTPUTS)
 
 #: The gain schedule's largest gain: 1/cos(psi) is held at 20 from psi = 87.1 deg on (the moves it asks for grow
 #: without bound toward 90 deg, where a table across the body stops making torque at all).
@@ -86,6 +89,9 @@ class SampledController:
     def __init__(self, parameters: ControllerDesign):
         parameters.validate()
         self.parameters = parameters
+        # read at every step: the parameters are frozen, so their values are taken once
+        self._schedule, self._period = parameters.gain_schedule, parameters.sample_period
+        self._tolerance = _CLOCK_TOLERANCE * parameters.sample_period
         self.controller = PointingController(parameters)
         self.K1, self.K2, self.K3, self.K4 = self.controller.gains.K
         self.L1, self.L2, self.L3 = self.controller.gains.L
@@ -112,34 +118,37 @@ class SampledController:
         ResultError
             If a result would not be finite; nothing is changed then.
         """
-        require_measurement(measurement)
-        schedule = self.parameters.gain_schedule
+        # every step's measurement is a float within the bound: one test, the named check only otherwise
+        if not (type(measurement) is float and -MEASUREMENT_BOUND <= measurement <= MEASUREMENT_BOUND):
+            require_measurement(measurement)
+        schedule = self._schedule
         if schedule:  # read only with the schedule: without, the angle costs the step nothing
             psi = require_finite_input("line_of_action_angle", line_of_action_angle, "rad")
-        period = self.parameters.sample_period
-        tolerance = _CLOCK_TOLERANCE * period
-        first = math.ceil((time - tolerance) / period)
-        if self.last_sample is not None:
-            first = max(first, self.last_sample + 1)
-        end = math.ceil((time + step_size - tolerance) / period)
+        period, tolerance = self._period, self._tolerance
+        first = _ceil((time - tolerance) / period)
+        last = self.last_sample
+        if last is not None and last + 1 > first:  # max(first, last + 1)
+            first = last + 1
+        end = _ceil((time + step_size - tolerance) / period)
+        if end <= first:  # no sample instant in the step: most steps of a sampled controller
+            return
         if end - first > MAX_SAMPLES_PER_STEP:
             raise InputError(f"the communication step {step_size!r} s from t = {time!r} s passes over "
                              f"{end - first} sample instants of sample_period {period!r} s, more than "
                              f"{MAX_SAMPLES_PER_STEP} in one step")
-        if end > first:
-            if schedule:
-                saved = self.controller.get_state()
-                command = scheduled_command(self.controller.sample(measurement, end - first), psi)
-                if not math.isfinite(command):  # |command| <= 20 |u|: only an extreme state overflows
-                    self.controller.set_state(saved)
-                    require_finite_result("command", command, "m")
-            else:
-                self.controller.sample(measurement, end - first)
-            self.last_sample = end - 1
-            for name in OUTPUTS:
-                setattr(self, name, getattr(self.controller, name))
-            if schedule:
-                self.command = command
+        controller = self.controller
+        if schedule:
+            saved = controller.get_state()
+            command = scheduled_command(controller.sample(measurement, end - first), psi)
+            if not math.isfinite(command):  # |command| <= 20 |u|: only an extreme state overflows
+                controller.set_state(saved)
+                require_finite_result("command", command, "m")
+        else:
+            controller.sample(measurement, end - first)
+        self.last_sample = end - 1
+        self.__dict__.update(zip(OUTPUTS, _read_outputs(controller)))
+        if schedule:
+            self.command = command
 
     def get_state(self) -> dict:
         return {"controller": self.controller.get_state(), "last_sample": self.last_sample,

@@ -27,6 +27,7 @@ fmi2Error with the exception's type and message.  Messages put on pythonfmu's
 from __future__ import annotations
 
 import json
+import keyword
 import math
 from operator import attrgetter
 from typing import Callable, Optional, Tuple
@@ -44,6 +45,23 @@ _INITIAL = {i.name: i for i in Fmi2Initial}
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
 _TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,)}
 STATE_FORMAT = 2  # 2: the state holds the time of the slave's last step
+
+
+def _step_method(inputs: Tuple[str, ...]) -> Callable:
+    """``do_step(self, current_time, step_size)``: ``self.model.step(current_time, step_size, self.<input>, ...)``.
+
+    Generated for each slave class, as :mod:`dataclasses` generates ``__init__``: a step reads its inputs as
+    plain attributes, which costs a third of reading them through a getter and unpacking its tuple.  The native
+    layer reads the outputs off the model, so nothing is copied per step.
+    """
+    if not all(name.isidentifier() and not keyword.iskeyword(name) for name in inputs):
+        raise ValueError(f"inputs must be identifiers, got {inputs!r}")
+    namespace: dict = {}
+    exec("def do_step(self, current_time, step_size):\n"
+         f"    self.model.step(current_time, step_size{''.join(f', self.{name}' for name in inputs)})\n"
+         "    self._time = current_time + step_size  # as the native layer adds them\n"
+         "    return True\n", namespace)
+    return namespace["do_step"]
 
 
 def _tuple_getter(names: Tuple[str, ...]) -> Callable[[object], tuple]:
@@ -85,7 +103,8 @@ class ModelSlave(Fmi2Slave):
         cls._outputs = tuple(v.name for v in cls.VARIABLES if v.causality == "output")
         cls._calculated = tuple(v.name for v in cls.VARIABLES if v.causality == "calculatedParameter")
         cls._parameters = tuple(v.name for v in cls.VARIABLES if v.causality == "parameter")
-        # do_step runs these once per step: an attrgetter reads all names in one call
+        if "do_step" not in cls.__dict__:  # a slave's own do_step stays its own
+            cls.do_step = _step_method(cls.INPUTS)
         cls._read_inputs = staticmethod(_tuple_getter(cls.INPUTS))
         cls._read_outputs = staticmethod(_tuple_getter(cls._outputs))
         cls._start_inputs = {v.name: v.start if v.start is not None else _ZERO[v.kind]
@@ -136,11 +155,7 @@ class ModelSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time, tolerance):
         self._time = start_time
 
-    def do_step(self, current_time, step_size):
-        # the native layer reads the outputs off the model: nothing is copied per step
-        self.model.step(current_time, step_size, *self._read_inputs(self))
-        self._time = current_time + step_size  # as the native layer adds them
-        return True
+    # do_step(current_time, step_size): generated for each subclass from its INPUTS (_step_method)
 
     # FMU state: a plain dict, serialized as JSON that names its FMU (never pickle: the bytes
     # may come from anywhere, and unpickling runs code)
