@@ -153,12 +153,14 @@ class Autocollimator:
         self._attitude = attitude
         half_height = self._half_height
         displacement = 2.0 * attitude * self._focal_length
-        # (E_up - E_low) / (E_up + E_low) with E_up + E_low = 1 (whole spot on the detectors).
-        self.detector_signal = self._clipped(displacement) / half_height
+        # (E_up - E_low) / (E_up + E_low) = d_c / w with E_up + E_low = 1 (whole spot on the detectors): -1, 1
+        # or d / w, since +-w / w is exactly +-1
+        self.detector_signal = (-1.0 if displacement < -half_height else
+                                (1.0 if displacement > half_height else displacement / half_height))
         self.in_range = abs(displacement) <= half_height
 
     def _clipped(self, displacement):
-        """``clip(d, -w, w)``, as ``min(max(d, -w), w)`` picks (written as comparisons: it runs every step)."""
+        """``clip(d, -w, w)``, as ``min(max(d, -w), w)`` picks it."""
         half_height = self._half_height
         return -half_height if displacement < -half_height else (half_height if displacement > half_height
                                                                  else displacement)
