@@ -128,6 +128,7 @@ def bench_command(arguments) -> None:
                                                                                      "bench.md")])
     with removed_if_nothing_written(out), outputs.hold(out, "--out"):
         bench.run_benchmark(ssp_path, out, repetitions=arguments.repetitions, quick=arguments.quick,
-                            campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours)
+                            campaign=not arguments.no_campaign, soak_hours=arguments.soak_hours,
+                            baseline=arguments.baseline)
     print((out / "bench.md").read_text())
     print(f"{PROG} bench: wrote {out / 'bench.md'} and {out / 'bench.json'}")

@@ -322,6 +322,8 @@ def parser() -> argparse.ArgumentParser:
     bench_parser.add_argument("--quick", action="store_true", help="short runs: checks that the benchmark works")
     bench_parser.add_argument("--no-campaign", action="store_true", help="skip timing the whole tethered-pointing reproduce")
     bench_parser.add_argument("--soak-hours", type=float, default=24.0, help="simulated hours of the soak (0: none)")
+    bench_parser.add_argument("--baseline", metavar="REV", help="also time the stepping of these FMUs against those "
+                              "built from git revision REV of this checkout, the same master, interleaved (A/B)")
     bench_parser.set_defaults(action=bench_command)
     return main_parser
 

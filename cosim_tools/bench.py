@@ -13,7 +13,7 @@ import platform
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict
+from typing import Dict, Optional
 
 import numpy as np
 
@@ -106,7 +106,7 @@ def bench_soak(ssp_path, hours: float) -> dict:
 
 
 def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False,
-                  campaign: bool = True, soak_hours: float = 24.0) -> dict:
+                  campaign: bool = True, soak_hours: float = 24.0, baseline: Optional[str] = None) -> dict:
     """Measure everything and write ``out/bench.json`` and ``out/bench.md``.
 
     Every row runs ``repetitions`` times but the slow peers'
@@ -114,7 +114,10 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False
     most 3), each saying how many it ran; ``quick`` shortens every run and
     repeats each once, leaves out the ``tethered-pointing reproduce`` campaign and soaks
     at most 0.05 h (for the test that the benchmark works);
-    ``campaign`` times the whole paper reproduction; ``soak_hours`` = 0 skips the soak.
+    ``campaign`` times the whole paper reproduction; ``soak_hours`` = 0 skips the soak;
+    ``baseline``, a git revision of this checkout, also times the stepping of the FMUs beside
+    ``ssp_path`` against that revision's FMUs under the same master, interleaved
+    (:func:`cosim_tools.bench_ab.ab_against_revision`, ``repetitions`` pairs and at least 15).
     The comparisons run on one core, the first this process may use.
     """
     from cosim_campaign.spec import load_campaign
@@ -150,6 +153,11 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False
             loops=(1, 2) if quick else (1, 2, 4, 8), loop_stop_time=stop)
     measure("accuracy", accuracy_of_the_default_step, ssp_path, stop)
     measure("boundary", bench_boundary, 2000 if quick else CALLS)
+    if baseline is not None:
+        from .bench_ab import ab_against_revision
+
+        measure("fmus_ab", ab_against_revision, ssp_path, baseline, repetitions if quick else max(repetitions, 15),
+                stop, cpu)
     if campaign:
         measure("reproduce_seconds_by_jobs", bench_reproduce, ssp_path)
     if soak_hours > 0:

@@ -34,10 +34,11 @@ from cosim.simulation import simulate
 
 from .bench_peers import paired_ratio, pinned
 
-__all__ = ["ab_stepping", "build_revision", "main"]
+__all__ = ["LABORATORY", "SYSTEMS", "ab_against_revision", "ab_stepping", "build_revision", "main"]
 
 #: The systems an A/B runs, by the builder's file names: the laboratory, and the KITE orbit in inertial pointing.
-SYSTEMS = {"tethered_pointing.ssp": None, "kite_orbit.ssp": "inertial"}
+LABORATORY = "tethered_pointing.ssp"
+SYSTEMS = {LABORATORY: None, "kite_orbit.ssp": "inertial"}
 
 
 def build_revision(checkout: Path, revision: str, out: Path) -> Path:
@@ -63,7 +64,8 @@ def _timed(ssp_path: Path, parameter_set: Optional[str], stop_time: float):
 
 def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time: float = 500.0,
                 cpu: Optional[int] = None) -> Dict[str, dict]:
-    """B against A for each system of :data:`SYSTEMS`: the paired ratios of stepping and of the whole run.
+    """B against A for each system of :data:`SYSTEMS` in both folders: the paired ratios of stepping and of the
+    whole run.
 
     ``a_folder`` and ``b_folder`` hold the builder's ``.ssp`` files.  One untimed round first; then
     ``repetitions`` rounds, A first in the even ones and B first in the odd ones.
@@ -78,6 +80,8 @@ def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time
     with pinned([cpu]):
         for name, parameter_set in SYSTEMS.items():
             paths = {"A": Path(a_folder) / name, "B": Path(b_folder) / name}
+            if not (paths["A"].is_file() and paths["B"].is_file()):
+                continue
             steps: Dict[str, list] = {"A": [], "B": []}
             wholes: Dict[str, list] = {"A": [], "B": []}
             for repetition in range(repetitions + 1):
@@ -100,6 +104,26 @@ def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time
                 "whole_ratio": paired_ratio(wholes["B"], wholes["A"]),
                 "step_runs": steps, "whole_runs": wholes}
     return report
+
+
+def ab_against_revision(ssp_path, revision: str, repetitions: int, stop_time: float,
+                        cpu: Optional[int] = None) -> Dict[str, object]:
+    """The FMUs beside ``ssp_path`` (B) against those of git ``revision`` of this checkout (A): :func:`ab_stepping`.
+
+    Raises
+    ------
+    ValueError
+        Outside a git checkout (an installed package has no revisions to build).
+    """
+    import cosim_build.builder as builder
+
+    if builder.CHECKOUT is None or not (builder.CHECKOUT / ".git").exists():
+        raise ValueError(f"an A/B against revision {revision!r} builds it from a git checkout; this package is "
+                         "installed, not a checkout")
+    with tempfile.TemporaryDirectory(prefix="cosim_bench_ab_") as scratch:
+        a_folder = build_revision(builder.CHECKOUT, revision, Path(scratch))
+        return {"revision": revision, "systems": ab_stepping(a_folder, Path(ssp_path).parent, repetitions,
+                                                             stop_time, cpu)}
 
 
 def main(argv=None) -> None:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from typing import Dict, List, Optional
 
+from .bench_ab import LABORATORY
 from .bench_peers import PEERS, REFERENCE, paired_ratio
 from .bench_startup import INTERPRETER
 
@@ -80,6 +81,10 @@ def targets(results: dict) -> List[Dict[str, object]]:
         0.8)
     add("our Jacobi stepping / Ecos's stepping, one core",
         peer_ratio(peers, "master_jacobi", "ecos_one_core", "step_runs"))
+    ab = results.get("fmus_ab", {}).get("systems", {}).get(LABORATORY)
+    add(f"stepping of our FMUs / of {results['fmus_ab']['revision']}'s, the same master (A/B)" if ab
+        else "stepping of our FMUs / of a baseline's, the same master (A/B)",
+        ab["step_ratio"] if ab else None, 0.65, note=f"{NOT_MEASURED} (bench --baseline REV)")
     add("our Jacobi run / libcosim's (Jacobi)", peer_ratio(peers, "master_jacobi", "libcosim"), 1.0,
         note=not_ranked("libcosim"))
     add("our run / fmpy simulate_ssp's", peer_ratio(peers, "master", "fmpy_simulate_ssp"), 1.0,
@@ -205,6 +210,21 @@ def _startup(results: dict) -> List[str]:
     return lines
 
 
+def _fmus_ab(ab: dict) -> List[str]:
+    lines = [f"Our FMUs (B) against those built from `{ab['revision']}` (A), the same master, the same system and "
+             "parameters, interleaved ABBA in one process on one core after one untimed round; both trajectories "
+             "bit for bit the same. A ratio is the median of B/A within each pair:", "",
+             "| system | pairs | A stepping [s] | B stepping [s] | B/A stepping (quartiles; range) | B/A whole run |",
+             "|---|---|---|---|---|---|"]
+    for name, row in ab["systems"].items():
+        first, _, third = row["step_ratio_quartiles"]
+        low, high = row["step_ratio_range"]
+        lines.append(f"| {name} ({row['parameter_set'] or 'its default set'}) | {row['repetitions']} | "
+                     f"{row['step_A_median']:.3f} | {row['step_B_median']:.3f} | {row['step_ratio']:.3f} "
+                     f"({first:.3f}–{third:.3f}; {low:.3f}–{high:.3f}) | {row['whole_ratio']:.3f} |")
+    return lines
+
+
 def _throughput(results: dict) -> List[str]:
     throughput = results["throughput"]
     lines = [f"Campaign throughput ({throughput['runs']} runs of {throughput['stop_time']:g} s, local workers, "
@@ -272,6 +292,8 @@ def markdown(results: dict) -> str:
         value = row["note"] if row["value"] is None else f"{row['value']:.2f}"
         met = "—" if row["met"] is None else ("yes" if row["met"] else "**no**")
         lines.append(f"| {row['what']} | {value} | {row['bound'] or 'no target'} | {met} |")
+    if "fmus_ab" in results:
+        lines += [""] + _fmus_ab(results["fmus_ab"])
     lines += [""] + _ecos_check(results["ecos_check"]) + [""] + _startup(results)
     lines += [""] + _throughput(results)
     lines += _scaling(results)

@@ -8,8 +8,9 @@ import pytest
 
 from cosim_cli import main as cli
 from cosim_tools import bench_readme
+from cosim_tools.bench_ab import LABORATORY, SYSTEMS, ab_stepping
 from cosim_tools.bench_peers import PARTS, PEERS, paired_ratio, same_trajectory
-from cosim_tools.bench_report import NOT_MEASURED, markdown, peer_ratio, ranked, targets, verdict
+from cosim_tools.bench_report import NOT_MEASURED, _fmus_ab, markdown, peer_ratio, ranked, targets, verdict
 from cosim_tools.bench_startup import INTERPRETER, median_run
 
 
@@ -247,3 +248,32 @@ def test_a_failed_benchmark_leaves_no_empty_dated_folder(ssp_path, tmp_path, mon
     with pytest.raises(CosimError):
         cli.bench_command(cli.parser().parse_args(["bench", str(ssp_path), "--quick", "--out", str(kept)]))
     assert kept.is_dir()  # a folder the user had is the user's
+
+
+def test_the_fmus_ab_row_and_table_of_made_up_numbers():
+    results = _results()
+    rows = {row["what"]: row for row in targets(results)}
+    absent = rows["stepping of our FMUs / of a baseline's, the same master (A/B)"]
+    assert absent["value"] is None and absent["note"] == f"{NOT_MEASURED} (bench --baseline REV)"
+    system = {"parameter_set": None, "repetitions": 3, "step_A_median": 1.0, "step_B_median": 0.6,
+              "step_ratio": 0.6, "step_ratio_quartiles": [0.55, 0.6, 0.7], "step_ratio_range": [0.5, 0.75],
+              "whole_ratio": 0.7}
+    results["fmus_ab"] = {"revision": "main", "systems": {"tethered_pointing.ssp": system}}
+    row = {row["what"]: row for row in targets(results)}["stepping of our FMUs / of main's, the same master (A/B)"]
+    assert row["value"] == 0.6 and row["met"] is True and row["bound"] == "≤ 0.65"
+    assert "| tethered_pointing.ssp (its default set) | 3 | 1.000 | 0.600 | 0.600 (0.550–0.700; 0.500–0.750) | " \
+        "0.700 |" in _fmus_ab(results["fmus_ab"])
+
+
+def test_an_ab_of_two_builds_pairs_their_runs_and_refuses_a_different_trajectory(built, tmp_path):
+    folder = Path(built[1]).parent
+    report = ab_stepping(folder, folder, repetitions=2, stop_time=1.0)
+    assert set(report) == set(SYSTEMS)  # the builder writes both systems beside each other
+    for row in report.values():
+        assert len(row["step_runs"]["A"]) == len(row["step_runs"]["B"]) == 2
+        assert row["step_ratio"] == paired_ratio(row["step_runs"]["B"], row["step_runs"]["A"])
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / LABORATORY).write_bytes((folder / "kite_orbit.ssp").read_bytes())  # another system under its name
+    with pytest.raises(ValueError, match="tethered_pointing.ssp: B's trajectory is not A's bit for bit"):
+        ab_stepping(folder, other, repetitions=1, stop_time=1.0)
