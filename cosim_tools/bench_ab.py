@@ -58,8 +58,11 @@ def build_revision(checkout: Path, revision: str, out: Path) -> Path:
 
 
 def _timed(ssp_path: Path, parameter_set: Optional[str], stop_time: float):
+    """(stepping [s], whole run [s], the run's CPU time [s], its recorded array's bytes)."""
+    started = time.process_time()
     result = simulate(str(ssp_path), parameter_set=parameter_set, stop_time=stop_time, step_size=0.05)
-    return result.step_time, result.wall_time, np.ascontiguousarray(result.data).tobytes()
+    cpu = time.process_time() - started
+    return result.step_time, result.wall_time, cpu, np.ascontiguousarray(result.data).tobytes()
 
 
 def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time: float = 500.0,
@@ -84,14 +87,16 @@ def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time
                 continue
             steps: Dict[str, list] = {"A": [], "B": []}
             wholes: Dict[str, list] = {"A": [], "B": []}
+            cpus: Dict[str, list] = {"A": [], "B": []}
             for repetition in range(repetitions + 1):
                 order = ("A", "B") if repetition % 2 == 0 else ("B", "A")
                 data = {}
                 for key in order:
-                    step, whole, data[key] = _timed(paths[key], parameter_set, stop_time)
+                    step, whole, cpu_time, data[key] = _timed(paths[key], parameter_set, stop_time)
                     if repetition:  # the first round warms both up (their caches, the compiled loop)
                         steps[key].append(step)
                         wholes[key].append(whole)
+                        cpus[key].append(cpu_time)
                 if data["A"] != data["B"]:
                     raise ValueError(f"{name}: B's trajectory is not A's bit for bit")
             ratios = [b / a for a, b in zip(steps["A"], steps["B"])]
@@ -102,7 +107,9 @@ def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time
                 "step_ratio_quartiles": statistics.quantiles(ratios, n=4) if len(ratios) > 1 else ratios * 3,
                 "step_ratio_range": [min(ratios), max(ratios)],
                 "whole_ratio": paired_ratio(wholes["B"], wholes["A"]),
-                "step_runs": steps, "whole_runs": wholes}
+                # the CPU the process spent on a whole run: what a loaded machine's other processes change least
+                "cpu_ratio": paired_ratio(cpus["B"], cpus["A"]),
+                "step_runs": steps, "whole_runs": wholes, "cpu_runs": cpus}
     return report
 
 
@@ -148,7 +155,8 @@ def main(argv=None) -> None:
         first, _, third = row["step_ratio_quartiles"]
         print(f"{name}: stepping B/A {row['step_ratio']:.3f} (quartiles {first:.3f}-{third:.3f}, range "
               f"{low:.3f}-{high:.3f}, {row['repetitions']} pairs; A {row['step_A_median']:.3f} s, "
-              f"B {row['step_B_median']:.3f} s); whole run B/A {row['whole_ratio']:.3f}")
+              f"B {row['step_B_median']:.3f} s); whole run B/A {row['whole_ratio']:.3f}, its CPU time B/A "
+              f"{row['cpu_ratio']:.3f}")
     print(f"({time.perf_counter() - started:.0f} s)")
     if arguments.json:
         Path(arguments.json).write_text(json.dumps(report, indent=1))

@@ -214,14 +214,15 @@ def _fmus_ab(ab: dict) -> List[str]:
     lines = [f"Our FMUs (B) against those built from `{ab['revision']}` (A), the same master, the same system and "
              "parameters, interleaved ABBA in one process on one core after one untimed round; both trajectories "
              "bit for bit the same. A ratio is the median of B/A within each pair:", "",
-             "| system | pairs | A stepping [s] | B stepping [s] | B/A stepping (quartiles; range) | B/A whole run |",
-             "|---|---|---|---|---|---|"]
+             "| system | pairs | A stepping [s] | B stepping [s] | B/A stepping (quartiles; range) | B/A whole run | "
+             "B/A whole run's CPU time |", "|---|---|---|---|---|---|---|"]
     for name, row in ab["systems"].items():
         first, _, third = row["step_ratio_quartiles"]
         low, high = row["step_ratio_range"]
         lines.append(f"| {name} ({row['parameter_set'] or 'its default set'}) | {row['repetitions']} | "
                      f"{row['step_A_median']:.3f} | {row['step_B_median']:.3f} | {row['step_ratio']:.3f} "
-                     f"({first:.3f}–{third:.3f}; {low:.3f}–{high:.3f}) | {row['whole_ratio']:.3f} |")
+                     f"({first:.3f}–{third:.3f}; {low:.3f}–{high:.3f}) | {row['whole_ratio']:.3f} | "
+                     f"{row['cpu_ratio']:.3f} |")
     return lines
 
 

@@ -257,12 +257,12 @@ def test_the_fmus_ab_row_and_table_of_made_up_numbers():
     assert absent["value"] is None and absent["note"] == f"{NOT_MEASURED} (bench --baseline REV)"
     system = {"parameter_set": None, "repetitions": 3, "step_A_median": 1.0, "step_B_median": 0.6,
               "step_ratio": 0.6, "step_ratio_quartiles": [0.55, 0.6, 0.7], "step_ratio_range": [0.5, 0.75],
-              "whole_ratio": 0.7}
+              "whole_ratio": 0.7, "cpu_ratio": 0.72}
     results["fmus_ab"] = {"revision": "main", "systems": {"tethered_pointing.ssp": system}}
     row = {row["what"]: row for row in targets(results)}["stepping of our FMUs / of main's, the same master (A/B)"]
     assert row["value"] == 0.6 and row["met"] is True and row["bound"] == "≤ 0.65"
     assert "| tethered_pointing.ssp (its default set) | 3 | 1.000 | 0.600 | 0.600 (0.550–0.700; 0.500–0.750) | " \
-        "0.700 |" in _fmus_ab(results["fmus_ab"])
+        "0.700 | 0.720 |" in _fmus_ab(results["fmus_ab"])
 
 
 def test_an_ab_of_two_builds_pairs_their_runs_and_refuses_a_different_trajectory(built, tmp_path):
