@@ -265,6 +265,9 @@ class StepperTable:
         self.parameters = StepperTableParameters() if parameters is None else parameters
         self.parameters.validate()
         self._quantize = _quantizer(self.parameters)
+        # (command, target, saturated) of the last command quantized: the quantizer's result depends on the
+        # command's value alone (+0.0 and -0.0 both give the target +0.0), so an equal command reuses it
+        self._quantized = (math.nan, None, None)
         self._arrival_tolerance = ARRIVAL_TOLERANCE * self.parameters.resolution  # [m]
         self.time = 0.0
         self.position = float(self.parameters.initial_position)
@@ -308,7 +311,9 @@ class StepperTable:
             target = min(max(command, -limit), limit)
             position = target + (start - target) * math.exp(-step_size / p.time_constant)
         else:
-            target, saturated = self._quantize(command)
+            if command != self._quantized[0]:  # a sampled controller holds its command over several steps
+                self._quantized = command, *self._quantize(command)
+            _, target, saturated = self._quantized
             if p.acceleration_time > 0.0:
                 position, rate = _ramped_move(start, self.rate, target, p.slew_speed, p.acceleration, step_size,
                                               self._arrival_tolerance)
