@@ -49,18 +49,15 @@ def _square_matrix(value, name: str) -> Matrix:
     return _matrix(matrix, name, len(matrix), len(matrix))
 
 
-def _continuous_model(F, G, input_name: str):
-    """``F`` square and ``G`` with as many rows, as matrices of finite floats: (F, G, n, m)."""
+def _sampled_model(F, G, input_name: str, T):
+    """``F`` square and ``G`` with as many rows, as matrices of finite floats, and the positive sample period
+    ``T``: (F, G, n, m, T)."""
     F = _square_matrix(F, "F")
     G = _matrix(G, input_name, len(F))
-    return F, G, len(F), len(G[0])
-
-
-def _sample_period(value) -> float:
-    period = float(value)
+    period = float(T)
     if not (math.isfinite(period) and period > 0.0):
-        raise InputError(f"T = {value!r} s: sample period must be positive and finite")
-    return period
+        raise InputError(f"T = {T!r} s: sample period must be positive and finite")
+    return F, G, len(F), len(G[0]), period
 
 
 def discretize_cost(F, G, A, B, T) -> Tuple[Matrix, Matrix, Matrix, Matrix, Matrix]:
@@ -116,10 +113,9 @@ def discretize_cost(F, G, A, B, T) -> Tuple[Matrix, Matrix, Matrix, Matrix, Matr
     InputError
         On a shape mismatch, a non-finite entry or a non-positive ``T``.
     """
-    F, G, n, m = _continuous_model(F, G, "G")
+    F, G, n, m, period = _sampled_model(F, G, "G", T)
     A = _matrix(A, "A", n, n)
     B = _matrix(B, "B", m, m)
-    period = _sample_period(T)
     augmented = la.block([[F, G], [la.zeros(m, n), la.zeros(m, m)]])
     augmented_weight = la.block([[A, la.zeros(n, m)], [la.zeros(m, n), B]])
     transition, weight = la.exp_and_gramian(augmented, augmented_weight, period)
@@ -297,9 +293,8 @@ def discretize_process_noise(F, Gd, Qw, T) -> Tuple[Matrix, Matrix]:
     InputError
         On a shape mismatch, a non-finite entry or a non-positive ``T``.
     """
-    F, Gd, n, inputs = _continuous_model(F, Gd, "Gd")
+    F, Gd, n, inputs, period = _sampled_model(F, Gd, "Gd", T)
     Qw = _matrix(Qw, "Qw", inputs, inputs)
-    period = _sample_period(T)
     continuous_covariance = la.matmul(la.matmul(Gd, Qw), la.transpose(Gd))
     Phi_t, Qd = la.exp_and_gramian(la.transpose(F), continuous_covariance, period)
     Phi, Qd = la.transpose(Phi_t), la.symmetric_part(Qd)

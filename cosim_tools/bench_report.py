@@ -123,6 +123,11 @@ def _cell(seconds: Optional[float]) -> str:
     return "" if seconds is None else f"{seconds:.3f}"
 
 
+def _row(*cells) -> str:
+    """One row of a Markdown table."""
+    return "| " + " | ".join(str(cell) for cell in cells) + " |"
+
+
 def _peers(results: dict) -> List[str]:
     peers = results["peers"]
     lines = ["| on the same .ssp, one core | runs | whole [s] (spread) | setup [s] | stepping [s] | after [s] | "
@@ -153,10 +158,10 @@ def _peers(results: dict) -> List[str]:
                          f"ours {trajectory['ours_at_stop']!r}"
                          + (f" (at most {trajectory['max_difference']:.3g} rad apart)"
                             if "max_difference" in trajectory else ""))
-        lines.append(f"| {label} | {entry.get('repetitions', len(entry['runs']))} | {entry['median']:.3f} "
-                     f"({entry['min']:.3f}–{entry['max']:.3f}) | {_cell(entry.get('load_init'))} | "
-                     f"{_cell(entry.get('step'))} | {_cell(entry.get('terminate'))} | {whole} | "
-                     f"{stepping} | {compared} |")
+        lines.append(_row(label, entry.get("repetitions", len(entry["runs"])),
+                          f"{entry['median']:.3f} ({entry['min']:.3f}–{entry['max']:.3f})",
+                          *(_cell(entry.get(part)) for part in ("load_init", "step", "terminate")),
+                          whole, stepping, compared))
     return lines
 
 
@@ -219,10 +224,10 @@ def _fmus_ab(ab: dict) -> List[str]:
     for name, row in ab["systems"].items():
         first, _, third = row["step_ratio_quartiles"]
         low, high = row["step_ratio_range"]
-        lines.append(f"| {name} ({row['parameter_set'] or 'its default set'}) | {row['repetitions']} | "
-                     f"{row['step_A_median']:.3f} | {row['step_B_median']:.3f} | {row['step_ratio']:.3f} "
-                     f"({first:.3f}–{third:.3f}; {low:.3f}–{high:.3f}) | {row['whole_ratio']:.3f} | "
-                     f"{row['cpu_ratio']:.3f} |")
+        lines.append(_row(f"{name} ({row['parameter_set'] or 'its default set'})", row["repetitions"],
+                          f"{row['step_A_median']:.3f}", f"{row['step_B_median']:.3f}",
+                          f"{row['step_ratio']:.3f} ({first:.3f}–{third:.3f}; {low:.3f}–{high:.3f})",
+                          f"{row['whole_ratio']:.3f}", f"{row['cpu_ratio']:.3f}"))
     return lines
 
 
@@ -242,10 +247,10 @@ def _throughput(results: dict) -> List[str]:
     one = throughput["by_workers"][min(throughput["by_workers"], key=int)]["per_worker_over_stepping_rate"]
     for count, row in throughput["by_workers"].items():
         command = f"{row['command_runs_per_second']:.2f}" if "command_runs_per_second" in row else NOT_MEASURED
-        lines.append(f"| {count} | {row['runs_per_second']:.2f} | {command} | {row['stepping_seconds']:.3f} | "
-                     f"{row['per_worker_over_stepping_rate']:.2f} | {throughput['speedup'][count]:.2f} | "
-                     f"{'yes' if row['same_table'] else 'NO'} | "
-                     f"{int(count) * row['per_worker_over_stepping_rate'] / one:.2f} |")
+        lines.append(_row(count, f"{row['runs_per_second']:.2f}", command, f"{row['stepping_seconds']:.3f}",
+                          f"{row['per_worker_over_stepping_rate']:.2f}", f"{throughput['speedup'][count]:.2f}",
+                          "yes" if row["same_table"] else "NO",
+                          f"{int(count) * row['per_worker_over_stepping_rate'] / one:.2f}"))
     return lines
 
 

@@ -10,7 +10,7 @@ import numbers
 
 __all__ = ["InputError", "ParameterError", "ResultError", "require_finite", "require_finite_input",
            "require_finite_result", "require_finite_results", "require_model_tag", "require_non_negative",
-           "require_positive", "require_seed", "require_step_size"]
+           "require_positive", "require_seed", "require_step_inputs", "require_step_size"]
 
 
 class ParameterError(ValueError):
@@ -103,6 +103,20 @@ def require_step_size(step_size):
             f"step_size must be positive and finite, got {_describe(step_size, 's')}"
         )
     return number
+
+
+def require_step_inputs(time, step_size, name, value, unit=""):
+    """Return a model step's ``(time, step_size, value)`` as floats; raise InputError unless the time and the
+    input ``name`` are finite and the step size positive and finite.
+
+    Every step's inputs are floats that pass: one test of the three (their sum is finite when both are), and
+    the named checks, in that order, only otherwise.
+    """
+    if type(time) is type(step_size) is type(value) is float and math.isfinite(time + value) \
+            and 0.0 < step_size < math.inf:
+        return time, step_size, value
+    return (require_finite_input("time", time, "s"), require_step_size(step_size),
+            require_finite_input(name, value, unit))
 
 
 def require_seed(seed):

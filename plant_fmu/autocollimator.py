@@ -37,7 +37,7 @@ range and :math:`y = \pm\theta_r + \sigma n` (saturated) beyond it.
 
 import math
 from dataclasses import dataclass
-from math import inf, isfinite
+from math import isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -48,7 +48,7 @@ from fmu_runtime.errors import (
     require_non_negative,
     require_positive,
     require_seed,
-    require_step_size,
+    require_step_inputs,
 )
 from plant_fmu.noise import LARGEST_NORMAL, GaussianNoise
 from fmu_runtime.units import ARCSEC
@@ -200,12 +200,7 @@ class Autocollimator:
             If the time at the end of the step would not be finite (every other output is, see
             :meth:`AutocollimatorParameters.validate`).
         """
-        # every step's inputs are floats and finite: one test of the three, the named checks only otherwise
-        if not (type(time) is type(step_size) is type(attitude) is float and isfinite(time + attitude)
-                and 0.0 < step_size < inf):
-            time = require_finite_input("time", time, "s")
-            step_size = require_step_size(step_size)
-            attitude = require_finite_input("attitude", attitude, "rad")
+        time, step_size, attitude = require_step_inputs(time, step_size, "attitude", attitude, "rad")
         end = time + step_size
         if not isfinite(end):  # checked before the draw: a refused step leaves the generator where it was
             require_finite_result("time", end, "s")

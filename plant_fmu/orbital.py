@@ -91,16 +91,8 @@ __all__ = ["OrbitalSubsatellite"]
 class OrbitalSubsatellite(PlanarBody):
     """Tethered subsatellite below a station in a circular orbit, driven by the attach-point position.
 
-    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state)
-    whose angle is the pitch phi.
-
-    Parameters
-    ----------
-    parameters : OrbitalSubsatelliteParameters, optional
-        Validated on construction; defaults to KITE at 2 km and 250 km.
-    attach_point : float, optional
-        Initial attach-point position r [m] used to place the subsatellite in
-        tether equilibrium (see :meth:`initialize`).
+    The pitch phi is the angle of its :class:`plant_fmu.planar_body.PlanarBody` (construction, state, substeps,
+    ``step``, saved state); :class:`OrbitalSubsatelliteParameters` default to KITE at 2 km and 250 km.
 
     Attributes
     ----------
@@ -132,12 +124,13 @@ class OrbitalSubsatellite(PlanarBody):
 
     MODEL_NAME = "OrbitalSubsatellite"
     ANGLE = "pitch"
+    PARAMETERS = OrbitalSubsatelliteParameters
     OUTPUTS = (("tension", "N"), ("torque", "N m"), ("gravity_gradient_torque", "N m"), ("pitch", "rad"),
                ("reference_angle", "rad"), ("attitude", "rad"), ("rate", "rad/s"), ("tether_angle", "rad"),
                ("line_of_action_angle", "rad"), ("moment_arm", "m"), ("stretch", "m"), ("x", "m"), ("y", "m"))
 
     def __init__(self, parameters=None, attach_point=0.0):
-        super().__init__(OrbitalSubsatelliteParameters() if parameters is None else parameters, attach_point)
+        super().__init__(parameters, attach_point)
         p = self.parameters
         # calculated parameters of the FMU
         self.orbital_rate = p.orbital_rate

@@ -25,7 +25,7 @@ refused before the model changes (:class:`fmu_runtime.errors.ResultError`).
 """
 
 import math
-from math import hypot, inf, isfinite
+from math import hypot, isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -33,7 +33,7 @@ from fmu_runtime.errors import (
     require_finite_input,
     require_finite_results,
     require_model_tag,
-    require_step_size,
+    require_step_inputs,
 )
 from plant_fmu.noise import GaussianNoise
 
@@ -93,8 +93,8 @@ class PlanarBody:
     """A tethered planar rigid body driven by the attach-point position; subclassed by each model.
 
     A subclass sets ``MODEL_NAME``, ``ANGLE`` (the name of its body angle in
-    the saved state) and ``OUTPUTS`` (``(name, unit)`` of its Real outputs),
-    and implements
+    the saved state), ``OUTPUTS`` (``(name, unit)`` of its Real outputs) and
+    ``PARAMETERS`` (the class of its parameters, whose defaults are its own), and implements
 
     * ``_build_dynamics()``: the right-hand side
       ``f(time, x, y, q, vx, vy, w, lever, disturbance)`` whose first three
@@ -105,6 +105,14 @@ class PlanarBody:
 
     Its parameters have ``validate()``, ``cm_offset``, ``max_step``,
     ``disturbance_torque_psd`` and ``seed``.
+
+    Parameters
+    ----------
+    parameters : PARAMETERS, optional
+        Validated on construction; ``PARAMETERS()`` by default.
+    attach_point : float, optional
+        Initial attach-point position r [m] used to place the body in
+        tether equilibrium (see :meth:`initialize`).
 
     Attributes
     ----------
@@ -119,6 +127,7 @@ class PlanarBody:
     MODEL_NAME = None
     ANGLE = None
     OUTPUTS = ()
+    PARAMETERS = None
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -131,7 +140,8 @@ class PlanarBody:
         # what a commit checks: the outputs, the two velocities no output shows, the time
         cls._checked = tuple(cls.OUTPUTS) + (("velocity_x", "m/s"), ("velocity_y", "m/s"), ("time", "s"))
 
-    def __init__(self, parameters, attach_point=0.0):
+    def __init__(self, parameters=None, attach_point=0.0):
+        parameters = self.PARAMETERS() if parameters is None else parameters
         parameters.validate()
         self.parameters = parameters
         self._dynamics = self._build_dynamics()
@@ -199,12 +209,7 @@ class PlanarBody:
         ResultError
             If a result would not be finite; the model is left as it was.
         """
-        # every step's inputs are floats and finite: one test of the three, the named checks only otherwise
-        if not (type(time) is type(step_size) is type(attach_point) is float and isfinite(time + attach_point)
-                and 0.0 < step_size < inf):
-            time = require_finite_input("time", time, "s")
-            step_size = require_step_size(step_size)
-            attach_point = require_finite_input("attach_point", attach_point, "m")
+        time, step_size, attach_point = require_step_inputs(time, step_size, "attach_point", attach_point, "m")
         plan = self._plan
         if plan[0] != step_size:
             plan = self._plan = self._step_plan(step_size)

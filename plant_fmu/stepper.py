@@ -56,7 +56,7 @@ held over the step, integrated exactly:
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from math import inf, isfinite
+from math import isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
@@ -66,7 +66,7 @@ from fmu_runtime.errors import (
     require_model_tag,
     require_non_negative,
     require_positive,
-    require_step_size,
+    require_step_inputs,
 )
 
 __all__ = ["INCH", "StepperTable", "StepperTableParameters", "move_duration", "quantize_target"]
@@ -296,12 +296,7 @@ class StepperTable:
         ResultError
             If the velocity or the time at the end of the step would not be finite; the table is left as it was.
         """
-        # every step's inputs are floats and finite: one test of the three, the named checks only otherwise
-        if not (type(time) is type(step_size) is type(command) is float and isfinite(time + command)
-                and 0.0 < step_size < inf):
-            time = require_finite_input("time", time, "s")
-            step_size = require_step_size(step_size)
-            command = require_finite_input("command", command, "m")
+        time, step_size, command = require_step_inputs(time, step_size, "command", command, "m")
         p = self.parameters
         start = self.position
         rate = 0.0

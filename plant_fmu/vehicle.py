@@ -176,16 +176,9 @@ class AirBearingVehicleParameters:
 class AirBearingVehicle(PlanarBody):
     """Tethered air-bearing vehicle driven by the attach-point position.
 
-    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state)
-    whose angle is the attitude q.
-
-    Parameters
-    ----------
-    parameters : AirBearingVehicleParameters, optional
-        Validated on construction; defaults to the paper's testbed.
-    attach_point : float, optional
-        Initial attach-point position r [m] used to place the vehicle in
-        tether equilibrium (see :meth:`initialize`).
+    A :class:`plant_fmu.planar_body.PlanarBody` (its construction, state, substeps, ``step`` and saved
+    state) whose angle is the attitude q and whose parameters, :class:`AirBearingVehicleParameters`,
+    default to the paper's testbed.
 
     Attributes
     ----------
@@ -214,11 +207,9 @@ class AirBearingVehicle(PlanarBody):
 
     MODEL_NAME = "AirBearingVehicle"
     ANGLE = "attitude"
+    PARAMETERS = AirBearingVehicleParameters
     OUTPUTS = (("tension", "N"), ("torque", "N m"), ("attitude", "rad"), ("rate", "rad/s"), ("x", "m"), ("y", "m"),
                ("tether_angle", "rad"))
-
-    def __init__(self, parameters=None, attach_point=0.0):
-        super().__init__(AirBearingVehicleParameters() if parameters is None else parameters, attach_point)
 
     def _build_dynamics(self):
         """Return the right-hand-side function with the parameters bound as closure constants.
