@@ -291,7 +291,7 @@ def discretize_process_noise(F, Gd, Qw, T) -> Tuple[Matrix, Matrix]:
     Raises
     ------
     InputError
-        On a shape mismatch, a non-finite entry or a non-positive ``T``.
+        As :func:`discretize_cost`.
     """
     F, Gd, n, inputs, period = _sampled_model(F, Gd, "Gd", T)
     Qw = _matrix(Qw, "Qw", inputs, inputs)

@@ -6,8 +6,9 @@ from dataclasses import dataclass
 from functools import cached_property
 from math import sqrt as _sqrt
 
-from fmu_runtime.errors import ParameterError, require_finite, require_non_negative, require_positive, require_seed
+from fmu_runtime.errors import ParameterError, require_finite, require_non_negative, require_positive
 from fmu_runtime.units import ARCSEC
+from plant_fmu.planar_body import require_body_parameters
 from plant_fmu.vehicle import DEFAULT_MASS
 
 
@@ -197,22 +198,16 @@ class OrbitalSubsatelliteParameters:
             raise ParameterError(f"tether_segments must be 0 (a massless line) or an integer from 2 to "
                                  f"{MAX_TETHER_SEGMENTS}, got {segments!r}")
         require_positive("tether_mass", self.tether_mass, "kg")
-        require_finite("cm_offset", self.cm_offset, "m")
-        require_finite("attach_arm", self.attach_arm, "m")
         for name in ("inertial_pointing", "turntable"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"{name} must be a Boolean, got {getattr(self, name)!r}")
         require_finite("disturbance_torque", self.disturbance_torque, "N m")
-        require_non_negative("disturbance_torque_psd", self.disturbance_torque_psd, "N^2 m^2 s")
-        require_seed(self.seed)
-        require_finite("initial_attitude", self.initial_attitude, "rad")
-        require_finite("initial_rate", self.initial_rate, "rad/s")
         libration = require_finite("initial_libration", self.initial_libration, "rad")
         if abs(libration) >= math.pi / 2.0:
             raise ParameterError(f"initial_libration must be below pi/2 rad, got {self.initial_libration!r} rad")
-        require_positive("max_step", self.max_step, "s")
         if abs(require_finite("target_angle", self.target_angle, "rad")) >= math.pi / 2.0:
             raise ParameterError(f"target_angle must be within (-pi/2, pi/2) rad, got {self.target_angle!r} rad")
+        require_body_parameters(self)
 
     # the derived values a step reads are computed once per (frozen) parameter set: cached, not recomputed
     @cached_property

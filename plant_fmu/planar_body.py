@@ -33,12 +33,15 @@ from fmu_runtime.errors import (
     require_finite_input,
     require_finite_results,
     require_model_tag,
+    require_non_negative,
+    require_positive,
+    require_seed,
     require_step_inputs,
 )
 from plant_fmu.noise import GaussianNoise
 
 __all__ = ["LARGEST_PLAN", "MAX_SUBSTEPS", "SUBSTEPS_PER_SECOND", "SUBSTEP_ROUNDING_TOLERANCE", "PlanarBody",
-           "substep_count"]
+           "require_body_parameters", "substep_count"]
 
 # step_size / max_step is allowed to exceed an integer by this relative
 # round-off before another substep is added (0.15 / 0.05 = 3.0000000000000004).
@@ -74,6 +77,22 @@ def substep_count(step_size, max_step):
                              f"{count} RK4 substeps, more than {limit}; use a max_step of at least "
                              f"{step_size / limit:g} s" + ("" if limit < LARGEST_PLAN else " or shorter steps"))
     return math.ceil(scaled)
+
+
+def require_body_parameters(parameters):
+    """Raise ParameterError unless the parameters every planar body reads are within their domains.
+
+    ``cm_offset``, ``attach_arm``, ``initial_attitude`` and ``initial_rate`` finite,
+    ``disturbance_torque_psd`` non-negative, ``seed`` a seed and ``max_step`` positive:
+    each model's ``validate()`` checks its own parameters, then these.
+    """
+    require_finite("cm_offset", parameters.cm_offset, "m")
+    require_finite("attach_arm", parameters.attach_arm, "m")
+    require_non_negative("disturbance_torque_psd", parameters.disturbance_torque_psd, "N^2 m^2 s")
+    require_seed(parameters.seed)
+    require_finite("initial_attitude", parameters.initial_attitude, "rad")
+    require_finite("initial_rate", parameters.initial_rate, "rad/s")
+    require_positive("max_step", parameters.max_step, "s")
 
 
 def _attribute_setter(names):

@@ -39,15 +39,9 @@ import math
 from dataclasses import dataclass
 from math import atan2 as _atan2
 
-from fmu_runtime.errors import (
-    ParameterError,
-    require_finite,
-    require_non_negative,
-    require_positive,
-    require_seed,
-)
+from fmu_runtime.errors import ParameterError, require_non_negative, require_positive
 from fmu_runtime.units import ARCSEC
-from plant_fmu.planar_body import PlanarBody
+from plant_fmu.planar_body import PlanarBody, require_body_parameters
 
 __all__ = ["ARCMIN", "DEFAULT_MASS", "SPRING_MODE_FREQUENCY", "STANDARD_GRAVITY", "AirBearingVehicle",
            "AirBearingVehicleParameters"]
@@ -147,15 +141,9 @@ class AirBearingVehicleParameters:
         require_positive("tether_length", self.tether_length, "m")
         require_positive("spring_free_length", self.spring_free_length, "m")
         require_positive("spring_stiffness", self.spring_stiffness, "N/m")
-        require_finite("cm_offset", self.cm_offset, "m")
-        require_finite("attach_arm", self.attach_arm, "m")
         require_non_negative("translational_damping", self.translational_damping, "N s/m")
         require_non_negative("rotational_damping", self.rotational_damping, "N m s")
-        require_non_negative("disturbance_torque_psd", self.disturbance_torque_psd, "N^2 m^2 s")
-        require_seed(self.seed)
-        require_finite("initial_attitude", self.initial_attitude, "rad")
-        require_finite("initial_rate", self.initial_rate, "rad/s")
-        require_positive("max_step", self.max_step, "s")
+        require_body_parameters(self)
 
     @property
     def tilt_gravity(self):
