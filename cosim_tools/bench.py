@@ -125,6 +125,10 @@ def run_benchmark(ssp_path, out: Path, repetitions: int = 9, quick: bool = False
 
     from .bench_campaign import throughput
 
+    if baseline is not None:  # refused before anything is measured, not after the other parts' minutes
+        from .bench_ab import baseline_commit
+
+        baseline_commit(baseline)
     if quick:  # a check that it works: every part once and short, under a minute on an idle machine
         repetitions, campaign, soak_hours = 1, False, min(soak_hours, 0.05)
     stop = 20.0 if quick else 500.0

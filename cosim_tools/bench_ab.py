@@ -30,11 +30,13 @@ from typing import Dict, Optional
 
 import numpy as np
 
+from cosim.errors import CosimError
 from cosim.simulation import simulate
 
 from .bench_peers import paired_ratio, pinned
 
-__all__ = ["LABORATORY", "SYSTEMS", "ab_against_revision", "ab_stepping", "build_revision", "main"]
+__all__ = ["LABORATORY", "SYSTEMS", "ab_against_revision", "ab_stepping", "baseline_commit", "build_revision",
+           "main"]
 
 #: The systems an A/B runs, by the builder's file names: the laboratory, and the KITE orbit in inertial pointing.
 LABORATORY = "tethered_pointing.ssp"
@@ -113,24 +115,43 @@ def ab_stepping(a_folder: Path, b_folder: Path, repetitions: int = 15, stop_time
     return report
 
 
+def baseline_commit(revision: str) -> str:
+    """The commit that git ``revision`` of this checkout names, for :func:`ab_against_revision`.
+
+    Raises
+    ------
+    CosimError
+        Outside a git checkout (an installed package has no revisions to build), or when ``revision``
+        names no commit there.
+    """
+    import cosim_build.builder as builder
+
+    if builder.CHECKOUT is None or not (builder.CHECKOUT / ".git").exists():
+        raise CosimError(f"--baseline {revision}: an A/B builds the revision's FMUs from a git checkout; this "
+                         "package is installed, not a checkout")
+    found = subprocess.run(["git", "-C", str(builder.CHECKOUT), "rev-parse", "--verify", "--quiet",
+                            f"{revision}^{{commit}}"], capture_output=True, text=True)
+    if found.returncode != 0:
+        raise CosimError(f"--baseline {revision}: not a commit of the checkout {builder.CHECKOUT}")
+    return found.stdout.strip()
+
+
 def ab_against_revision(ssp_path, revision: str, repetitions: int, stop_time: float,
                         cpu: Optional[int] = None) -> Dict[str, object]:
     """The FMUs beside ``ssp_path`` (B) against those of git ``revision`` of this checkout (A): :func:`ab_stepping`.
 
     Raises
     ------
-    ValueError
-        Outside a git checkout (an installed package has no revisions to build).
+    CosimError
+        As :func:`baseline_commit`.
     """
     import cosim_build.builder as builder
 
-    if builder.CHECKOUT is None or not (builder.CHECKOUT / ".git").exists():
-        raise ValueError(f"an A/B against revision {revision!r} builds it from a git checkout; this package is "
-                         "installed, not a checkout")
+    commit = baseline_commit(revision)
     with tempfile.TemporaryDirectory(prefix="cosim_bench_ab_") as scratch:
-        a_folder = build_revision(builder.CHECKOUT, revision, Path(scratch))
-        return {"revision": revision, "systems": ab_stepping(a_folder, Path(ssp_path).parent, repetitions,
-                                                             stop_time, cpu)}
+        a_folder = build_revision(builder.CHECKOUT, commit, Path(scratch))
+        return {"revision": revision, "commit": commit,
+                "systems": ab_stepping(a_folder, Path(ssp_path).parent, repetitions, stop_time, cpu)}
 
 
 def main(argv=None) -> None:
@@ -146,8 +167,8 @@ def main(argv=None) -> None:
 
     with tempfile.TemporaryDirectory(prefix="cosim_bench_ab_") as scratch:
         started = time.perf_counter()
-        a_folder = Path(arguments.a) if arguments.a else build_revision(builder.CHECKOUT, arguments.base,
-                                                                         Path(scratch) / "a")
+        a_folder = Path(arguments.a) if arguments.a else build_revision(
+            builder.CHECKOUT, baseline_commit(arguments.base), Path(scratch) / "a")
         b_folder = Path(arguments.b) if arguments.b else builder.build_all(Path(scratch) / "b")[1].parent
         report = ab_stepping(a_folder, b_folder, arguments.repetitions, arguments.stop_time)
     for name, row in report.items():

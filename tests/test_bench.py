@@ -277,3 +277,18 @@ def test_an_ab_of_two_builds_pairs_their_runs_and_refuses_a_different_trajectory
     (other / LABORATORY).write_bytes((folder / "kite_orbit.ssp").read_bytes())  # another system under its name
     with pytest.raises(ValueError, match="tethered_pointing.ssp: B's trajectory is not A's bit for bit"):
         ab_stepping(folder, other, repetitions=1, stop_time=1.0)
+
+
+def test_a_baseline_that_names_no_commit_or_no_checkout_is_refused_before_anything_runs(ssp_path, tmp_path, capsys,
+                                                                                         monkeypatch):
+    out = tmp_path / "out"
+    assert cli.main(["bench", str(ssp_path), "--out", str(out), "--baseline", "no-such-revision"]) == 2
+    assert capsys.readouterr().err.startswith("tethered-pointing: error: --baseline no-such-revision: not a commit "
+                                              "of the checkout ")
+    assert not out.exists()  # nothing measured, no folder left
+    import cosim_build.builder as builder
+
+    monkeypatch.setattr(builder, "CHECKOUT", None)
+    assert cli.main(["bench", str(ssp_path), "--out", str(out), "--baseline", "main"]) == 2
+    assert "--baseline main: an A/B builds the revision's FMUs from a git checkout; this package is installed" \
+        in capsys.readouterr().err
