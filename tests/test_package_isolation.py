@@ -17,7 +17,7 @@ from fmpy import extract, read_model_description
 from test_c_host import CLEAN_ENVIRONMENT, hosts  # noqa: F401 (the C hosts, compiled once)
 from test_standalone_fmus import _interpreter, _make_venv, _run_script
 
-MARKER = "        self.measurement = self.detector_signal * self.parameters.dynamic_range"
+MARKER = "        self.measurement = self.detector_signal * self._dynamic_range"
 OFFSET = 1e-3  # what the edited copy adds to every measurement
 
 
