@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from typing import Dict, List, Optional
 
+from .bench_ab import LABORATORY
 from .bench_peers import PEERS, REFERENCE, paired_ratio
 from .bench_startup import INTERPRETER
 
@@ -80,6 +81,10 @@ def targets(results: dict) -> List[Dict[str, object]]:
         0.8)
     add("our Jacobi stepping / Ecos's stepping, one core",
         peer_ratio(peers, "master_jacobi", "ecos_one_core", "step_runs"))
+    ab = results.get("fmus_ab", {}).get("systems", {}).get(LABORATORY)
+    add(f"stepping of our FMUs / of {results['fmus_ab']['revision']}'s, the same master (A/B)" if ab
+        else "stepping of our FMUs / of a baseline's, the same master (A/B)",
+        ab["step_ratio"] if ab else None, 0.65, note=f"{NOT_MEASURED} (bench --baseline REV)")
     add("our Jacobi run / libcosim's (Jacobi)", peer_ratio(peers, "master_jacobi", "libcosim"), 1.0,
         note=not_ranked("libcosim"))
     add("our run / fmpy simulate_ssp's", peer_ratio(peers, "master", "fmpy_simulate_ssp"), 1.0,
@@ -118,6 +123,11 @@ def _cell(seconds: Optional[float]) -> str:
     return "" if seconds is None else f"{seconds:.3f}"
 
 
+def _row(*cells) -> str:
+    """One row of a Markdown table."""
+    return "| " + " | ".join(str(cell) for cell in cells) + " |"
+
+
 def _peers(results: dict) -> List[str]:
     peers = results["peers"]
     lines = ["| on the same .ssp, one core | runs | whole [s] (spread) | setup [s] | stepping [s] | after [s] | "
@@ -148,10 +158,10 @@ def _peers(results: dict) -> List[str]:
                          f"ours {trajectory['ours_at_stop']!r}"
                          + (f" (at most {trajectory['max_difference']:.3g} rad apart)"
                             if "max_difference" in trajectory else ""))
-        lines.append(f"| {label} | {entry.get('repetitions', len(entry['runs']))} | {entry['median']:.3f} "
-                     f"({entry['min']:.3f}–{entry['max']:.3f}) | {_cell(entry.get('load_init'))} | "
-                     f"{_cell(entry.get('step'))} | {_cell(entry.get('terminate'))} | {whole} | "
-                     f"{stepping} | {compared} |")
+        lines.append(_row(label, entry.get("repetitions", len(entry["runs"])),
+                          f"{entry['median']:.3f} ({entry['min']:.3f}–{entry['max']:.3f})",
+                          *(_cell(entry.get(part)) for part in ("load_init", "step", "terminate")),
+                          whole, stepping, compared))
     return lines
 
 
@@ -205,6 +215,22 @@ def _startup(results: dict) -> List[str]:
     return lines
 
 
+def _fmus_ab(ab: dict) -> List[str]:
+    lines = [f"Our FMUs (B) against those built from `{ab['revision']}` (A), the same master, the same system and "
+             "parameters, interleaved ABBA in one process on one core after one untimed round; both trajectories "
+             "bit for bit the same. A ratio is the median of B/A within each pair:", "",
+             "| system | pairs | A stepping [s] | B stepping [s] | B/A stepping (quartiles; range) | B/A whole run | "
+             "B/A whole run's CPU time |", "|---|---|---|---|---|---|---|"]
+    for name, row in ab["systems"].items():
+        first, _, third = row["step_ratio_quartiles"]
+        low, high = row["step_ratio_range"]
+        lines.append(_row(f"{name} ({row['parameter_set'] or 'its default set'})", row["repetitions"],
+                          f"{row['step_A_median']:.3f}", f"{row['step_B_median']:.3f}",
+                          f"{row['step_ratio']:.3f} ({first:.3f}–{third:.3f}; {low:.3f}–{high:.3f})",
+                          f"{row['whole_ratio']:.3f}", f"{row['cpu_ratio']:.3f}"))
+    return lines
+
+
 def _throughput(results: dict) -> List[str]:
     throughput = results["throughput"]
     lines = [f"Campaign throughput ({throughput['runs']} runs of {throughput['stop_time']:g} s, local workers, "
@@ -221,10 +247,10 @@ def _throughput(results: dict) -> List[str]:
     one = throughput["by_workers"][min(throughput["by_workers"], key=int)]["per_worker_over_stepping_rate"]
     for count, row in throughput["by_workers"].items():
         command = f"{row['command_runs_per_second']:.2f}" if "command_runs_per_second" in row else NOT_MEASURED
-        lines.append(f"| {count} | {row['runs_per_second']:.2f} | {command} | {row['stepping_seconds']:.3f} | "
-                     f"{row['per_worker_over_stepping_rate']:.2f} | {throughput['speedup'][count]:.2f} | "
-                     f"{'yes' if row['same_table'] else 'NO'} | "
-                     f"{int(count) * row['per_worker_over_stepping_rate'] / one:.2f} |")
+        lines.append(_row(count, f"{row['runs_per_second']:.2f}", command, f"{row['stepping_seconds']:.3f}",
+                          f"{row['per_worker_over_stepping_rate']:.2f}", f"{throughput['speedup'][count]:.2f}",
+                          "yes" if row["same_table"] else "NO",
+                          f"{int(count) * row['per_worker_over_stepping_rate'] / one:.2f}"))
     return lines
 
 
@@ -272,6 +298,8 @@ def markdown(results: dict) -> str:
         value = row["note"] if row["value"] is None else f"{row['value']:.2f}"
         met = "—" if row["met"] is None else ("yes" if row["met"] else "**no**")
         lines.append(f"| {row['what']} | {value} | {row['bound'] or 'no target'} | {met} |")
+    if "fmus_ab" in results:
+        lines += [""] + _fmus_ab(results["fmus_ab"])
     lines += [""] + _ecos_check(results["ecos_check"]) + [""] + _startup(results)
     lines += [""] + _throughput(results)
     lines += _scaling(results)

@@ -33,12 +33,15 @@ from fmu_runtime.errors import (
     require_finite_input,
     require_finite_results,
     require_model_tag,
-    require_step_size,
+    require_non_negative,
+    require_positive,
+    require_seed,
+    require_step_inputs,
 )
 from plant_fmu.noise import GaussianNoise
 
 __all__ = ["LARGEST_PLAN", "MAX_SUBSTEPS", "SUBSTEPS_PER_SECOND", "SUBSTEP_ROUNDING_TOLERANCE", "PlanarBody",
-           "substep_count"]
+           "require_body_parameters", "substep_count"]
 
 # step_size / max_step is allowed to exceed an integer by this relative
 # round-off before another substep is added (0.15 / 0.05 = 3.0000000000000004).
@@ -76,6 +79,22 @@ def substep_count(step_size, max_step):
     return math.ceil(scaled)
 
 
+def require_body_parameters(parameters):
+    """Raise ParameterError unless the parameters every planar body reads are within their domains.
+
+    ``cm_offset``, ``attach_arm``, ``initial_attitude`` and ``initial_rate`` finite,
+    ``disturbance_torque_psd`` non-negative, ``seed`` a seed and ``max_step`` positive:
+    each model's ``validate()`` checks its own parameters, then these.
+    """
+    require_finite("cm_offset", parameters.cm_offset, "m")
+    require_finite("attach_arm", parameters.attach_arm, "m")
+    require_non_negative("disturbance_torque_psd", parameters.disturbance_torque_psd, "N^2 m^2 s")
+    require_seed(parameters.seed)
+    require_finite("initial_attitude", parameters.initial_attitude, "rad")
+    require_finite("initial_rate", parameters.initial_rate, "rad/s")
+    require_positive("max_step", parameters.max_step, "s")
+
+
 def _attribute_setter(names):
     """``store(obj, values)``: ``obj.<name> = value`` for each of ``names``, as one unpacking.
 
@@ -93,8 +112,8 @@ class PlanarBody:
     """A tethered planar rigid body driven by the attach-point position; subclassed by each model.
 
     A subclass sets ``MODEL_NAME``, ``ANGLE`` (the name of its body angle in
-    the saved state) and ``OUTPUTS`` (``(name, unit)`` of its Real outputs),
-    and implements
+    the saved state), ``OUTPUTS`` (``(name, unit)`` of its Real outputs) and
+    ``PARAMETERS`` (the class of its parameters, whose defaults are its own), and implements
 
     * ``_build_dynamics()``: the right-hand side
       ``f(time, x, y, q, vx, vy, w, lever, disturbance)`` whose first three
@@ -105,6 +124,14 @@ class PlanarBody:
 
     Its parameters have ``validate()``, ``cm_offset``, ``max_step``,
     ``disturbance_torque_psd`` and ``seed``.
+
+    Parameters
+    ----------
+    parameters : PARAMETERS, optional
+        Validated on construction; ``PARAMETERS()`` by default.
+    attach_point : float, optional
+        Initial attach-point position r [m] used to place the body in
+        tether equilibrium (see :meth:`initialize`).
 
     Attributes
     ----------
@@ -119,6 +146,7 @@ class PlanarBody:
     MODEL_NAME = None
     ANGLE = None
     OUTPUTS = ()
+    PARAMETERS = None
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -131,10 +159,15 @@ class PlanarBody:
         # what a commit checks: the outputs, the two velocities no output shows, the time
         cls._checked = tuple(cls.OUTPUTS) + (("velocity_x", "m/s"), ("velocity_y", "m/s"), ("time", "s"))
 
-    def __init__(self, parameters, attach_point=0.0):
+    def __init__(self, parameters=None, attach_point=0.0):
+        parameters = self.PARAMETERS() if parameters is None else parameters
         parameters.validate()
         self.parameters = parameters
         self._dynamics = self._build_dynamics()
+        # read at every step: the parameters are frozen, so their values are taken once
+        self._cm_offset = parameters.cm_offset
+        self._drawn = parameters.disturbance_torque_psd > 0.0
+        self._plan = (None,)  # no step size planned yet (see _step_plan)
         self.initialize(attach_point)
 
     def initialize(self, attach_point=0.0):
@@ -175,6 +208,14 @@ class PlanarBody:
         """Return the number of RK4 substeps for ``step_size`` [s] (:func:`substep_count` with ``max_step``)."""
         return substep_count(step_size, self.parameters.max_step)
 
+    def _step_plan(self, step_size):
+        """``(step_size, count, h, h/2, h/6, disturbance rms)`` of a step: what :meth:`step` reuses while the step
+        size stays the same (the same numbers from the same operations, once instead of at every step)."""
+        count = self.substep_count(step_size)
+        h = step_size / count
+        # a white torque of intensity S held over h has variance S / h
+        return step_size, count, h, 0.5 * h, h / 6.0, math.sqrt(self.parameters.disturbance_torque_psd / h)
+
     def step(self, time, step_size, attach_point):
         """Advance from ``time`` by ``step_size`` [s] with the attach point ``attach_point`` [m] held.
 
@@ -187,18 +228,16 @@ class PlanarBody:
         ResultError
             If a result would not be finite; the model is left as it was.
         """
-        time = require_finite_input("time", time, "s")
-        step_size = require_step_size(step_size)
-        attach_point = require_finite_input("attach_point", attach_point, "m")
-        count = substep_count(step_size, self.parameters.max_step)
-        h = step_size / count
-        half_h, sixth_h = 0.5 * h, h / 6.0
-        lever = attach_point + self.parameters.cm_offset
-        psd = self.parameters.disturbance_torque_psd
-        disturbance_rms = math.sqrt(psd / h)  # a white torque of intensity S held over h has variance S / h
+        time, step_size, attach_point = require_step_inputs(time, step_size, "attach_point", attach_point, "m")
+        plan = self._plan
+        if plan[0] != step_size:
+            plan = self._plan = self._step_plan(step_size)
+        _, count, h, half_h, sixth_h, disturbance_rms = plan
+        lever = attach_point + self._cm_offset
         noise = self._noise
+        drawn = self._drawn
         # where the generator was before this step's draws, to take them back if the step is refused
-        mark = noise.mark() if psd > 0.0 else None
+        mark = noise.mark() if drawn else None
         normal = noise.normal
         f = self._dynamics
         disturbance = 0.0
@@ -207,7 +246,7 @@ class PlanarBody:
         for index in range(count):
             t = time + index * h
             t_half = t + half_h
-            if psd > 0.0:
+            if drawn:
                 disturbance = disturbance_rms * normal()
             a1x, a1y, a1w = f(t, px, py, q, vx, vy, w, lever, disturbance)[:3]
             vx2, vy2, w2 = vx + half_h * a1x, vy + half_h * a1y, w + half_h * a1w

@@ -37,16 +37,11 @@ the disturbance torque held constant over each internal substep
 
 import math
 from dataclasses import dataclass
+from math import atan2 as _atan2
 
-from fmu_runtime.errors import (
-    ParameterError,
-    require_finite,
-    require_non_negative,
-    require_positive,
-    require_seed,
-)
+from fmu_runtime.errors import ParameterError, require_non_negative, require_positive
 from fmu_runtime.units import ARCSEC
-from plant_fmu.planar_body import PlanarBody
+from plant_fmu.planar_body import PlanarBody, require_body_parameters
 
 __all__ = ["ARCMIN", "DEFAULT_MASS", "SPRING_MODE_FREQUENCY", "STANDARD_GRAVITY", "AirBearingVehicle",
            "AirBearingVehicleParameters"]
@@ -146,15 +141,9 @@ class AirBearingVehicleParameters:
         require_positive("tether_length", self.tether_length, "m")
         require_positive("spring_free_length", self.spring_free_length, "m")
         require_positive("spring_stiffness", self.spring_stiffness, "N/m")
-        require_finite("cm_offset", self.cm_offset, "m")
-        require_finite("attach_arm", self.attach_arm, "m")
         require_non_negative("translational_damping", self.translational_damping, "N s/m")
         require_non_negative("rotational_damping", self.rotational_damping, "N m s")
-        require_non_negative("disturbance_torque_psd", self.disturbance_torque_psd, "N^2 m^2 s")
-        require_seed(self.seed)
-        require_finite("initial_attitude", self.initial_attitude, "rad")
-        require_finite("initial_rate", self.initial_rate, "rad/s")
-        require_positive("max_step", self.max_step, "s")
+        require_body_parameters(self)
 
     @property
     def tilt_gravity(self):
@@ -175,16 +164,9 @@ class AirBearingVehicleParameters:
 class AirBearingVehicle(PlanarBody):
     """Tethered air-bearing vehicle driven by the attach-point position.
 
-    A :class:`plant_fmu.planar_body.PlanarBody` (its state, substeps, ``step`` and saved state)
-    whose angle is the attitude q.
-
-    Parameters
-    ----------
-    parameters : AirBearingVehicleParameters, optional
-        Validated on construction; defaults to the paper's testbed.
-    attach_point : float, optional
-        Initial attach-point position r [m] used to place the vehicle in
-        tether equilibrium (see :meth:`initialize`).
+    A :class:`plant_fmu.planar_body.PlanarBody` (its construction, state, substeps, ``step`` and saved
+    state) whose angle is the attitude q and whose parameters, :class:`AirBearingVehicleParameters`,
+    default to the paper's testbed.
 
     Attributes
     ----------
@@ -213,11 +195,9 @@ class AirBearingVehicle(PlanarBody):
 
     MODEL_NAME = "AirBearingVehicle"
     ANGLE = "attitude"
+    PARAMETERS = AirBearingVehicleParameters
     OUTPUTS = (("tension", "N"), ("torque", "N m"), ("attitude", "rad"), ("rate", "rad/s"), ("x", "m"), ("y", "m"),
                ("tether_angle", "rad"))
-
-    def __init__(self, parameters=None, attach_point=0.0):
-        super().__init__(AirBearingVehicleParameters() if parameters is None else parameters, attach_point)
 
     def _build_dynamics(self):
         """Return the right-hand-side function with the parameters bound as closure constants.
@@ -231,7 +211,7 @@ class AirBearingVehicle(PlanarBody):
         tilt_gravity = p.tilt_gravity
         stiffness = p.spring_stiffness
         unstretched_span = p.tether_length + p.spring_free_length
-        arm = p.attach_arm
+        negative_arm = -p.attach_arm  # -a, negated once (exact) rather than at every call
         translational_damping = p.translational_damping
         rotational_damping = p.rotational_damping
         cos, sin, sqrt = math.cos, math.sin, math.sqrt
@@ -244,8 +224,8 @@ class AirBearingVehicle(PlanarBody):
             cos_q = cos(attitude)
             sin_q = sin(attitude)
             # Attach point relative to the mass center, world axes: R(q) (-a, lever).
-            offset_x = -arm * cos_q - lever * sin_q
-            offset_y = -arm * sin_q + lever * cos_q
+            offset_x = negative_arm * cos_q - lever * sin_q
+            offset_y = negative_arm * sin_q + lever * cos_q
             dx = -(position_x + offset_x)
             dy = -(position_y + offset_y)
             span = sqrt(dx * dx + dy * dy)
@@ -290,9 +270,9 @@ class AirBearingVehicle(PlanarBody):
     def _outputs(self, time, px, py, q, vx, vy, w, attach_point, reference_x, disturbance):
         """The values of ``OUTPUTS`` at a state."""
         _, _, _, tension, tether_torque, dx, dy = self._dynamics(
-            time, px, py, q, vx, vy, w, attach_point + self.parameters.cm_offset, disturbance)
+            time, px, py, q, vx, vy, w, attach_point + self._cm_offset, disturbance)
         # The angle from e = -X to d is atan2(e x d, e . d) = atan2(-dy, -dx).
-        return tension, tether_torque, q, w, px - reference_x, py, math.atan2(-dy, -dx)
+        return tension, tether_torque, q, w, px - reference_x, py, _atan2(-dy, -dx)
 
     def energy(self):
         r"""Return the mechanical energy [J] for the current attach point.
