@@ -12,9 +12,10 @@ from typing import Dict, List
 from .design import ControllerDesign, Gains, design
 from fmu_runtime.errors import InputError, require_finite_input, require_finite_result
 
-__all__ = ["MEASUREMENT_BOUND", "PointingController", "require_measurement"]
+__all__ = ["MEASUREMENT_BOUND", "STATE_FLOATS", "PointingController", "require_measurement"]
 
-_STATE_FLOATS = ("integral", "command", "attach_point_state", "attitude_prior", "innovation")
+#: The floats of the saved state besides the estimate, by name (also the attributes holding them).
+STATE_FLOATS = ("integral", "command", "attach_point_state", "attitude_prior", "innovation")
 
 #: The measurement is an attitude angle, rad: ``|y| <= π`` (the FMU declares it as the input's min and max).
 MEASUREMENT_BOUND = math.pi
@@ -157,7 +158,7 @@ class PointingController:
         Floats survive ``json.dumps``/``json.loads`` bit for bit (Python
         writes the shortest repr that reads back to the same double).
         """
-        state: Dict[str, object] = {name: getattr(self, name) for name in _STATE_FLOATS}
+        state: Dict[str, object] = {name: getattr(self, name) for name in STATE_FLOATS}
         state["estimate"] = list(self._estimate)
         state["sample_count"] = self.sample_count
         return state
@@ -171,11 +172,11 @@ class PointingController:
             If a key is missing or unknown, or a value has the wrong type or
             is not finite.  Nothing is changed then.
         """
-        expected = set(_STATE_FLOATS) | {"estimate", "sample_count"}
+        expected = set(STATE_FLOATS) | {"estimate", "sample_count"}
         if not isinstance(state, dict) or set(state) != expected:
             keys = sorted(state) if isinstance(state, dict) else type(state).__name__
             raise InputError(f"state: keys {keys}, expected {sorted(expected)}")
-        for name in _STATE_FLOATS:
+        for name in STATE_FLOATS:
             require_finite_input(f"state[{name!r}]", state[name])
         estimate = state["estimate"]
         if not isinstance(estimate, list) or len(estimate) != 3:
@@ -185,7 +186,7 @@ class PointingController:
         count = state["sample_count"]
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InputError(f"state['sample_count'] = {count!r}: must be a non-negative integer")
-        for name in _STATE_FLOATS:
+        for name in STATE_FLOATS:
             setattr(self, name, float(state[name]))
         self._estimate = [float(value) for value in estimate]
         self.sample_count = count

@@ -33,6 +33,7 @@ from typing import Callable, Optional, Tuple
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
+from .state_format import Record
 from .variables import Variable, native_table
 
 __all__ = ["ModelSlave"]
@@ -44,6 +45,34 @@ _INITIAL = {i.name: i for i in Fmi2Initial}
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
 _TYPES = {"Real": (float, int), "Integer": (int,), "Boolean": (bool,)}
 STATE_FORMAT = 2  # 2: the state holds the time of the slave's last step
+#: The largest serialized state read: a state of this project is a few kB (the lumped tether's 64 nodes, 7 kB).
+MAX_STATE_BYTES = 1 << 20
+# no integer of a state has more digits (2**64 - 1 has 20): CPython reads a long one in quadratic time, so it is
+# kept as its length, which no declared field takes (the check then names the field)
+_INTEGER_DIGITS = 20
+_BEYOND = 2**1024  # the first integer beyond every float
+
+
+class _LongInteger:
+    def __init__(self, text: str):
+        self.digits = len(text.lstrip("-"))
+
+    def __repr__(self) -> str:
+        return f"an integer of {self.digits} digits"
+
+
+def _bounded_integer(text: str):
+    return int(text) if len(text) <= _INTEGER_DIGITS else _LongInteger(text)
+
+
+def _unique_keys(pairs) -> dict:
+    """A JSON object as a dict; a key given twice (which ``json`` would settle by the last, silently) is refused."""
+    mapping = dict(pairs)
+    if len(mapping) != len(pairs):
+        seen = set()
+        twice = next(key for key, _ in pairs if key in seen or seen.add(key))
+        raise ValueError(f"the key {twice!r} is given twice")
+    return mapping
 
 
 def _tuple_getter(names: Tuple[str, ...]) -> Callable[[object], tuple]:
@@ -58,7 +87,8 @@ class ModelSlave(Fmi2Slave):
     """A pythonfmu slave that wraps one plain-Python model object.
 
     Subclasses set ``VARIABLES`` (their interface), ``INPUTS`` (the names
-    passed to ``model.step`` after time and step size) and implement
+    passed to ``model.step`` after time and step size), ``MODEL_STATE`` (the
+    declaration of ``model.get_state()``) and implement
     :meth:`make_model` (parameters by name -> model); the model has a
     ``step(time, step_size, *inputs)`` method, one attribute per output and
     calculated parameter, and ``get_state``/``set_state``.  The slave copies
@@ -78,6 +108,9 @@ class ModelSlave(Fmi2Slave):
 
     VARIABLES: Tuple[Variable, ...] = ()
     INPUTS: Tuple[str, ...] = ()
+    #: The model's part of the FMU state, declared (:mod:`fmu_runtime.state_format`): what ``model.get_state()``
+    #: returns, each field with its type and domain; a deserialized state is checked against it before it is applied.
+    MODEL_STATE: Record = Record({})
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -162,7 +195,10 @@ class ModelSlave(Fmi2Slave):
         # the model refuses leaves the instance as it was
         model = None
         if state["model"] is not None:
-            model = self._restored_model({name: variables[name] for name in self._parameters}, state["model"])
+            try:
+                model = self._restored_model({name: variables[name] for name in self._parameters}, state["model"])
+            except ValueError as error:  # what ties the state to the parameters (the travel): the model's to name
+                raise ValueError(f"{type(self).__name__}: {error}") from None
         for name, value in variables.items():
             setattr(self, name, value)
         self.model = model
@@ -200,44 +236,76 @@ class ModelSlave(Fmi2Slave):
         return json.dumps(document, separators=(",", ":")).encode("utf-8")
 
     def state_from_bytes(self, data: bytes) -> dict:
+        """The state the bytes hold, every field checked (:meth:`state_refusal`); a refusal names the FMU and the field."""
+        fmu = type(self).__name__
+        if len(data) > MAX_STATE_BYTES:  # this project's states are a few kB: an inflated one is refused unread
+            raise ValueError(f"{fmu}: the serialized FMU state is {len(data)} bytes, more than {MAX_STATE_BYTES}")
         try:
-            document = json.loads(bytes(data).decode("utf-8"))
-        except (UnicodeDecodeError, ValueError):
-            raise ValueError("the serialized FMU state is not this runtime's JSON") from None
-        if not isinstance(document, dict) or document.get("fmu") != type(self).__name__:
+            document = json.loads(bytes(data).decode("utf-8"), parse_int=_bounded_integer,
+                                  object_pairs_hook=_unique_keys)
+        except RecursionError:  # json nests by recursion: a state nested a million deep is no state of ours
+            raise ValueError(f"{fmu}: the serialized FMU state is nested too deep to be this runtime's JSON") from None
+        except (UnicodeDecodeError, ValueError) as error:
+            raise ValueError(f"{fmu}: the serialized FMU state is not this runtime's JSON ({error})") from None
+        if not isinstance(document, dict) or document.get("fmu") != fmu:
             found = document.get("fmu") if isinstance(document, dict) else type(document).__name__
-            raise ValueError(f"the serialized FMU state belongs to {found!r}, not {type(self).__name__}")
+            raise ValueError(f"the serialized FMU state belongs to {found!r}, not {fmu}")
         if document.get("format") != STATE_FORMAT:
-            raise ValueError(f"the serialized FMU state has format {document.get('format')!r}, "
+            raise ValueError(f"{fmu}: the serialized FMU state has format {document.get('format')!r}, "
                              f"this runtime reads format {STATE_FORMAT}")
         state = document.get("state")
-        self._check_state(state)
+        refusal = self.state_refusal(state)
+        if refusal:
+            raise ValueError(f"{fmu}: {refusal}")
         return state
 
-    def _check_state(self, state) -> None:
+    def state_refusal(self, state) -> Optional[str]:
+        """Why ``state`` is not one this slave can apply, naming the first wrong field by its path, or None.
+
+        Checked before anything is applied: the four parts, the time, every variable (its type, finite, within its
+        domain), the model's part against :meth:`model_state_format` (structure, types, finiteness and the model's
+        domains), then the model's time against the state's.  What ties the model's fields to the parameters
+        (the table's travel) is its ``set_state``'s to refuse, by name, when the state is set.
+        """
         if not isinstance(state, dict) or set(state) != {"variables", "model", "initializing", "time"}:
-            raise ValueError("the FMU state does not have the variables, model, initializing and time fields")
+            return "the FMU state does not have the variables, model, initializing and time fields"
         if type(state["time"]) is not float or not math.isfinite(state["time"]):
-            raise ValueError(f"the FMU state's time is {state['time']!r}, not a finite number")
-        variables = state["variables"]
-        names = {v.name for v in self.VARIABLES}
-        if not isinstance(variables, dict) or set(variables) != names:
-            raise ValueError(f"the FMU state's variables are not those of {type(self).__name__}")
+            return f"the FMU state's time is {state['time']!r}, not a finite number"
+        if type(state["initializing"]) is not bool:
+            return f"the FMU state's initializing is {state['initializing']!r}, not true or false"
+        variables, names = state["variables"], [v.name for v in self.VARIABLES]
+        if not isinstance(variables, dict):
+            return f"the FMU state's variables are {type(variables).__name__}, not a mapping"
+        if set(variables) != set(names):
+            missing = [name for name in names if name not in variables]
+            if missing:
+                return f"the FMU state's variables lack {missing[0]!r}"
+            return f"the FMU state's variables have {sorted(set(variables) - set(names))[0][:40]!r}, not one of " \
+                   f"{type(self).__name__}'s"
         for variable in self.VARIABLES:
             value = variables[variable.name]
             if not isinstance(value, _TYPES[variable.kind]) or (variable.kind != "Boolean" and isinstance(value, bool)):
-                raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a {variable.kind}")
+                return f"the FMU state's {variable.name} is {value!r}, not a {variable.kind}"
             # the native layer lets no other value into a variable (fmi2SetReal refuses NaN, infinities and
-            # values outside the variable's domain)
-            if variable.kind == "Real" and not math.isfinite(value):
-                raise ValueError(f"the FMU state's {variable.name} is {value!r}, not a finite number")
+            # values outside the variable's domain); an integer of JSON in a Real is compared exactly, any size
+            if variable.kind == "Real" and not (math.isfinite(value) if type(value) is float else abs(value) < _BEYOND):
+                return f"the FMU state's {variable.name} is {value!r}, not a finite number"
             if variable.kind != "Boolean" and variable.domain_refusal(value):
-                raise ValueError(f"the FMU state's {variable.domain_refusal(value)}")
-        if state["model"] is not None and not isinstance(state["model"], dict):
-            raise ValueError("the FMU state's model part is not a mapping")
-        refusal = None if state["model"] is None else self.model_time_refusal(state)
+                return f"the FMU state's {variable.domain_refusal(value)}"
+        if state["model"] is None:
+            return None
+        refusal = self.model_state_format(variables).refusal(state["model"], "model")
         if refusal:
-            raise ValueError(refusal)
+            return f"the FMU state's {refusal}"
+        return self.model_time_refusal(state)
+
+    def model_state_format(self, variables: dict) -> Record:
+        """The declaration of the model's part of a state (:mod:`fmu_runtime.state_format`): ``MODEL_STATE``.
+
+        ``variables`` are the state's own, already checked; a model whose state has a field per parameter
+        value (a list as long as the tether has nodes) overrides this.
+        """
+        return self.MODEL_STATE
 
     def model_time_refusal(self, state: dict) -> Optional[str]:
         """Why the model part of a state disagrees with the state's time (edited into one of them), or None.

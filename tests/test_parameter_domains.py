@@ -199,7 +199,7 @@ def test_a_state_whose_model_time_was_edited_is_refused(fmu_paths, tmp_path, nam
         state["model"]["time"] = 1000.0
 
     assert deserialize(instance, edited(data, later))[0] == ERROR
-    assert instance.errors()[-1] == "the FMU state's time 0.2 s is not its model's time 1000.0 s"
+    assert instance.errors()[-1] == f"{name}: the FMU state's time 0.2 s is not its model's time 1000.0 s"
     instance.free()
 
 
@@ -215,7 +215,8 @@ def test_a_controller_state_whose_time_was_edited_is_refused(fmu_paths, tmp_path
     moved = edited(data, later)
     moved = moved[:16] + struct.pack("=d", 10.0) + moved[24:]  # the header's time too, as a forger would
     assert deserialize(instance, moved)[0] == ERROR
-    assert instance.errors()[-1] == ("the FMU state's time 10.0 s is not its controller's: its last sample is 0, at "
+    assert instance.errors()[-1] == ("PointingController: the FMU state's time 10.0 s is not its controller's: its "
+                                     "last sample is 0, at "
                                      "0.0 s, and would be 19 at that time")
     instance.free()
 
@@ -231,7 +232,7 @@ def test_a_state_holding_a_value_outside_its_domain_is_refused(fmu_paths, tmp_pa
 
     assert deserialize(instance, edited(data, edit))[0] == ERROR
     domain = next(v for v in SLAVES[name].VARIABLES if v.name == variable).domain
-    assert instance.errors()[-1] == f"the FMU state's {variable} = {value!r} is outside its domain {domain}"
+    assert instance.errors()[-1] == f"{name}: the FMU state's {variable} = {value!r} is outside its domain {domain}"
     instance.free()
 
 

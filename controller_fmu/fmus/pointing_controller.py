@@ -1,9 +1,10 @@
 """FMU script of the PointingController: LQR with integral action and a Kalman mass-center estimator."""
 from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.state_format import Array, Integer, Nullable, Real, Record
 from fmu_runtime.variables import Variable, calculated_parameter, parameter, real_output
-from controller_fmu.controller import MEASUREMENT_BOUND
+from controller_fmu.controller import MEASUREMENT_BOUND, STATE_FLOATS
 from controller_fmu.design import ControllerDesign
-from controller_fmu.sampled import SampledController, samples_before
+from controller_fmu.sampled import OUTPUTS, SampledController, samples_before
 
 
 class PointingController(ModelSlave):
@@ -72,6 +73,15 @@ class PointingController(ModelSlave):
                  "across the table, any finite angle, read only with gain_schedule [rad]", 0.0, "rad"),
     )
     INPUTS = ("measurement", "line_of_action_angle")
+    # every number finite (the controller's step refuses a sample that would overflow, naming it); a sample
+    # count within 2**53, where every count is still a float (10**20 overflowed the time check)
+    _count = Integer(0, 2**53)
+    MODEL_STATE = Record({
+        "controller": Record({**{name: Real() for name in STATE_FLOATS}, "estimate": Array(Real(), 3),
+                              "sample_count": _count}),
+        "last_sample": Nullable(_count),
+        "outputs": Record({name: Real() for name in OUTPUTS}),
+    })
 
     def make_model(self, parameters):
         return SampledController(ControllerDesign(**parameters))
@@ -79,8 +89,11 @@ class PointingController(ModelSlave):
     def model_time_refusal(self, state):
         # the controller holds no time, but the index of its last sample: every sample before the state's time
         last, period = state["model"].get("last_sample"), state["variables"]["sample_period"]
-        if type(last) is not int:  # None before the first sample; any other value is set_state's to refuse
+        if last is None:  # before the first sample (else an integer, as MODEL_STATE declares)
             return None
+        if not abs(state["time"]) < period * self._count.max:  # samples_before would count past every float
+            return (f"the FMU state's time {state['time']!r} s is beyond its controller's clock: more than "
+                    f"{self._count.max} samples of {period!r} s")
         expected = samples_before(state["time"], period) - 1
         if last != expected:
             return (f"the FMU state's time {state['time']!r} s is not its controller's: its last sample is "

@@ -2,9 +2,10 @@
 import math
 
 from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.state_format import Record
 from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import vehicle
-from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE
+from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE, planar_body_state
 
 
 class AirBearingVehicle(ModelSlave):
@@ -68,6 +69,7 @@ class AirBearingVehicle(ModelSlave):
         boolean_output("slack", "The tether is slack (zero tension)"),
     )
     INPUTS = ("attach_point",)
+    MODEL_STATE = Record(planar_body_state(vehicle.AirBearingVehicle, VARIABLES))
 
     def make_model(self, parameters):
         return vehicle.AirBearingVehicle(vehicle.AirBearingVehicleParameters(**parameters), self.attach_point)

@@ -2,8 +2,10 @@
 import math
 
 from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.state_format import Real, Record, Tag
 from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import autocollimator
+from plant_fmu.fmus import NOISE_STATE
 
 
 class Autocollimator(ModelSlave):
@@ -31,6 +33,10 @@ class Autocollimator(ModelSlave):
                     min=-1.0, max=1.0),
     )
     INPUTS = ("attitude",)
+    MODEL_STATE = Record({
+        "model": Tag(autocollimator.Autocollimator.MODEL_NAME), "time": Real("s"), "attitude": Real("rad"),
+        "measurement": Real("rad"), "noise": NOISE_STATE,
+    })
 
     def make_model(self, parameters):
         return autocollimator.Autocollimator(autocollimator.AutocollimatorParameters(**parameters), self.attitude)

@@ -2,9 +2,10 @@
 import math
 
 from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.state_format import Array, Real, Record
 from fmu_runtime.variables import boolean_output, calculated_parameter, parameter, real_input, real_output
 from plant_fmu import lumped_tether, orbital, orbital_parameters
-from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE
+from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE, POSITION, planar_body_state
 
 
 class OrbitalSubsatellite(ModelSlave):
@@ -103,9 +104,19 @@ class OrbitalSubsatellite(ModelSlave):
                   min=-math.pi / 2, max=math.pi / 2),
     )
     INPUTS = ("attach_point",)
+    MODEL_STATE = Record(planar_body_state(orbital.OrbitalSubsatellite, VARIABLES))
 
     def make_model(self, parameters):
         values = orbital_parameters.OrbitalSubsatelliteParameters(**parameters)
         # one FMU for both lines: the same interface, so the KITE system runs either by one parameter
         model = lumped_tether.LumpedTetherSubsatellite if values.tether_segments else orbital.OrbitalSubsatellite
         return model(values, self.attach_point)
+
+    def model_state_format(self, variables):
+        # the lumped line's state: the rigid body's, then its nodes' x, y, dx/dt and dy/dt (4 numbers per node)
+        segments = variables["tether_segments"]
+        if not segments:
+            return self.MODEL_STATE
+        fields = planar_body_state(lumped_tether.LumpedTetherSubsatellite, self.VARIABLES)
+        fields["tether"] = Array(Real("m, m/s", -POSITION, POSITION), 4 * (segments - 1))
+        return Record(fields)

@@ -1,5 +1,6 @@
 """FMU script of the StepperTable: the positioning table that moves the tether attach point."""
 from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.state_format import Boolean, Real, Record, Tag
 from fmu_runtime.variables import boolean_output, parameter, real_input, real_output
 from plant_fmu import stepper
 from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE
@@ -42,6 +43,14 @@ class StepperTable(ModelSlave):
         boolean_output("moving", "The table has not reached its target", initial_inputs=()),
     )
     INPUTS = ("command",)
+    # the table's travel is within +-LENGTH_ON_THE_VEHICLE, its speed within the slew speed's domain
+    _length = Real("m", -LENGTH_ON_THE_VEHICLE, LENGTH_ON_THE_VEHICLE)
+    _speed = next(variable.bounds[1] for variable in VARIABLES if variable.name == "slew_speed")
+    MODEL_STATE = Record({
+        "model": Tag(stepper.StepperTable.MODEL_NAME), "time": Real("s"), "position": _length,
+        "velocity": Real("m/s"), "rate": Real("m/s", -_speed, _speed), "target": _length,
+        "saturated": Boolean(), "moving": Boolean(),
+    })
 
     def make_model(self, parameters):
         return stepper.StepperTable(stepper.StepperTableParameters(**parameters))

@@ -1,0 +1,232 @@
+"""A crafted or damaged serialized FMU state is refused, field by field, before anything of it is applied (issue 21).
+
+Each FMU through fmpy's raw functions (fmi2DeSerializeFMUstate, then fmi2SetFMUstate), logging off and on: a
+state saved mid-run, then edited in every field (NaN and infinities, huge and tiny numbers, integers of
+hundreds of digits, wrong types, missing and extra fields), bit-flipped at random, truncated, nested a
+hundred thousand deep, inflated past the size limit, a key given twice.  Each is fmi2Error with exactly one
+logged line that names the FMU and, for a field, the field by its path (``model.noise.spare``), or is a state
+the models accept; and afterwards the instance, restored from the good state, runs on bit for bit as an
+instance that never saw them.  Before, a rate of 1e308 rad/s was accepted and the next step failed with
+"math domain error"; bit flips gave ``KeyError: 'spare'``, ``OverflowError`` and ``RecursionError``.
+"""
+import ctypes
+import json
+import math
+import random
+import struct
+
+import pytest
+
+from controller_fmu.fmus.pointing_controller import PointingController
+from fmu_runtime.model_slave import MAX_STATE_BYTES
+from plant_fmu.fmus.air_bearing_vehicle import AirBearingVehicle
+from plant_fmu.fmus.autocollimator import Autocollimator
+from plant_fmu.fmus.orbital_subsatellite import OrbitalSubsatellite
+from plant_fmu.fmus.stepper_table import StepperTable
+from test_fmi_semantics import ERROR, OK, Instance
+from test_state_recovery import HEADER, deserialize, edited, serialize
+
+SLAVES = {cls.__name__: cls for cls in (AirBearingVehicle, OrbitalSubsatellite, StepperTable, Autocollimator,
+                                        PointingController)}
+# the FMU, and the parameters it runs with (the orbit's lumped line too: its state has a list per node)
+CASES = {"AirBearingVehicle": {"disturbance_torque_psd": 1e-6}, "OrbitalSubsatellite": {"disturbance_torque_psd": 1e-6},
+         "OrbitalSubsatellite/lumped": {"tether_segments": 3}, "StepperTable": {}, "Autocollimator": {},
+         "PointingController": {}}
+# the controller's last sample, None before its first (whatever the time: a run may start at any)
+NULLABLE = ("model", "last_sample")
+STEP, SAVED_AT, AFTER = 0.05, 12, 8
+# values of the wrong kind or size for every field: non-finite, beyond every float, of another JSON type (true
+# in all but the Boolean fields)
+EDITS = [math.nan, math.inf, -math.inf, 10**400, -10**400, "0.5", None, True, [0.5], {"value": 0.5}]
+
+
+def _input(name):
+    return next(v.name for v in SLAVES[name].VARIABLES if v.causality == "input")
+
+
+def _outputs(name):
+    return [v.name for v in SLAVES[name].VARIABLES if v.causality == "output" and v.kind == "Real"]
+
+
+def _run(instance, name, first, count):
+    """Steps ``first`` .. ``first + count - 1`` on a slow wave; every Real output after each, as hex."""
+    rows = []
+    for index in range(first, first + count):
+        assert instance.set_real(_input(name), 1e-4 * math.sin(0.3 * index)) == OK
+        assert instance.step(index * STEP, STEP) == OK, instance.errors()
+        rows.append([instance.get_real(output).hex() for output in _outputs(name)])
+    return rows
+
+
+@pytest.fixture(params=[False, True], ids=["logging off", "logging on"])
+def logging_on(request):
+    return request.param
+
+
+@pytest.fixture(params=list(CASES))
+def stepped(request, fmu_paths, tmp_path, logging_on):
+    """(FMU name, an instance at step SAVED_AT, its state's bytes there, the rows an untouched instance goes on with)."""
+    case = request.param
+    name = case.split("/")[0]
+    made = [Instance(fmu_paths[name], tmp_path / f"i{index}", logging_on) for index in range(2)]
+    for instance in made:
+        for parameter, value in CASES[case].items():
+            if isinstance(value, int):
+                set_integer = instance.dll.fmi2SetInteger
+                assert set_integer(instance.c, (ctypes.c_uint * 1)(instance.refs[parameter]), 1,
+                                   (ctypes.c_int * 1)(value)) == OK
+            else:
+                assert instance.set_real(parameter, value) == OK
+        assert instance.initialize() == OK
+        _run(instance, name, 0, SAVED_AT)
+    instance, reference = made
+    state = ctypes.c_void_p()
+    assert instance.dll.fmi2GetFMUstate(instance.c, ctypes.byref(state)) == OK
+    data = serialize(instance, state)
+    assert instance.dll.fmi2FreeFMUstate(instance.c, ctypes.byref(state)) == OK
+    yield name, instance, data, _run(reference, name, SAVED_AT, AFTER)
+    for one in made:
+        one.free()
+
+
+def _try(instance, data):
+    """(status, whether it got to fmi2SetFMUstate, the lines logged as errors) of deserializing ``data`` and, if
+    that is accepted, setting it."""
+    before = len(instance.errors())
+    status, state = deserialize(instance, data)
+    applied = status == OK
+    if applied:
+        status = instance.dll.fmi2SetFMUstate(instance.c, state)
+        assert instance.dll.fmi2FreeFMUstate(instance.c, ctypes.byref(state)) == OK
+    return status, applied, instance.errors()[before:]
+
+
+def _restore(instance, data):
+    status, applied, errors = _try(instance, data)
+    assert (status, applied, errors) == (OK, True, [])
+
+
+def _with_body(data, body):
+    """Serialized bytes with the slave's JSON replaced by ``body``, the header's length of it kept true."""
+    header = data[:HEADER]
+    if header[:8] == b"FMUSTAT2":  # as tests/test_state_recovery.py's edited
+        header = header[:12] + struct.pack("=I", len(body)) + header[16:]
+    return header + body
+
+
+def _fields(value, path=()):
+    """Every leaf's path in a JSON document (dict keys and list indices)."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield from _fields(item, path + (key,))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from _fields(item, path + (index,))
+    else:
+        yield path
+
+
+def _dotted(path):
+    """``model.noise.words[2]`` of ``("model", "noise", "words", 2)``; a variable by its own name."""
+    if path[0] == "variables":
+        return path[1]
+    text = ""
+    for key in path:
+        text += f"[{key}]" if isinstance(key, int) else (f".{key}" if text else key)
+    return text
+
+
+def _replaced(path, value):
+    def edit(state):
+        *parents, last = path
+        for key in parents:
+            state = state[key]
+        state[last] = value
+    return edit
+
+
+def _one_named_line(name, errors):
+    assert len(errors) == 1, errors
+    assert "\n" not in errors[0]
+    assert errors[0].startswith(f"{name}: ") or "belongs to" in errors[0], errors[0]
+    return errors[0]
+
+
+def test_every_field_of_the_wrong_kind_or_size_is_refused_at_deserialization_naming_it(stepped):
+    name, instance, data, expected = stepped
+    document = json.loads(data[HEADER:])
+    fields = list(_fields(document["state"]))
+    assert len(fields) >= 15, fields
+    for path in fields:
+        saved = document["state"]
+        for key in path:
+            saved = saved[key]
+        for value in EDITS:
+            if value is True and isinstance(saved, bool) or value is None and path == NULLABLE:
+                continue  # a state as valid as the saved one
+            status, applied, errors = _try(instance, edited(data, _replaced(path, value)))
+            where = _dotted(path)
+            assert (status, applied) == (ERROR, False), (where, value)  # refused before anything is applied
+            message = _one_named_line(name, errors)
+            assert f"the FMU state's {where} " in message, message
+    for path, value in ((("model", "surplus"), 1.0), (("model",), {})):  # an extra field; every field missing
+        status, applied, errors = _try(instance, edited(data, _replaced(path, value)))
+        assert (status, applied) == (ERROR, False)
+        assert "the FMU state's model" in _one_named_line(name, errors)
+    assert _run(instance, name, SAVED_AT, AFTER) == expected  # nothing of any of them was applied
+
+
+def test_the_message_names_the_field_and_its_domain(fmu_paths, tmp_path):
+    # the attack's case: a rate of 1e308 rad/s, accepted before, and the next step failed with "math domain error"
+    instance = Instance(fmu_paths["AirBearingVehicle"], tmp_path / "v", False)
+    try:
+        assert instance.initialize() == OK
+        assert instance.step(0.0) == OK
+        state = ctypes.c_void_p()
+        assert instance.dll.fmi2GetFMUstate(instance.c, ctypes.byref(state)) == OK
+        data = serialize(instance, state)
+        status, applied, errors = _try(instance, edited(data, _replaced(("model", "rate"), 1e308)))
+        assert (status, applied) == (ERROR, False)
+        assert errors == ["AirBearingVehicle: the FMU state's model.rate = 1e+308 is outside its domain "
+                          "[-100.0, 100.0] rad/s"]
+        status, _, errors = _try(instance, edited(data, lambda state: state["model"]["noise"].pop("spare")))
+        assert errors == ["AirBearingVehicle: the FMU state's model.noise.spare is missing"]
+        status, _, errors = _try(instance, edited(data, _replaced(("model", "noise", "words", 1), 10**30)))
+        assert errors == ["AirBearingVehicle: the FMU state's model.noise.words[1] is an integer of 31 digits, "
+                          "not an integer"]
+        status, _, errors = _try(instance, edited(data, _replaced(("model", "noise", "words", 1), 2**64)))
+        assert errors == ["AirBearingVehicle: the FMU state's model.noise.words[1] = 18446744073709551616 is "
+                          "outside its domain [0, 18446744073709551615]"]
+    finally:
+        instance.free()
+
+
+def test_random_bit_flips_truncations_nesting_and_inflation_are_refused_in_one_named_line(stepped):
+    name, instance, data, expected = stepped
+    generator = random.Random(f"{name} {len(data)}")
+    body = data[HEADER:]
+    damaged = []
+    for _ in range(60):  # one bit of the slave's JSON flipped; the header's length kept (the native layer checks it)
+        flipped = bytearray(body)
+        flipped[generator.randrange(len(body))] ^= 1 << generator.randrange(8)
+        damaged.append(_with_body(data, bytes(flipped)))
+    for _ in range(20):  # cut anywhere, the header saying so (else the native layer refuses the length)
+        damaged.append(_with_body(data, body[:generator.randrange(1, len(body))]))
+    deep = b"[" * 100_000 + b"]" * 100_000  # json parses nesting by recursion
+    damaged.append(_with_body(data, body.replace(b'"time":', b'"time":' + deep + b',"x":', 1)))
+    damaged.append(_with_body(data, body[:-1] + b',"pad":"' + b"x" * MAX_STATE_BYTES + b'"}'))
+    damaged.append(_with_body(data, body[:-1] + b',"fmu":"' + name.encode() + b'"}'))  # a key twice
+    refused = 0
+    for bad in damaged:
+        status, applied, errors = _try(instance, bad)
+        if status == OK:  # a flip inside a digit that leaves a state within every domain: a state, not damage
+            _restore(instance, data)
+            continue
+        refused += 1
+        _one_named_line(name, errors)
+        if applied:  # refused when set, by the model's own check (it ties a field to the parameters): restore
+            _restore(instance, data)
+    assert refused >= 60
+    assert _run(instance, name, SAVED_AT, AFTER) == expected
+    _restore(instance, data)  # and again from the good bytes, after all of it
+    assert _run(instance, name, SAVED_AT, AFTER) == expected
