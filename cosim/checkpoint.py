@@ -65,6 +65,8 @@ OPTIONAL_CONFIGURATION = {
         isinstance(v, dict) and set(v) == {"fmu", "sha256"} and all(_text(t) for t in v.values())
         for v in value.values()),
     "replace_missing": _text,
+    # the results file's name, when the run wrote one: the command line resumes a run under its own name only
+    "results": _text,
 }
 
 
@@ -185,8 +187,9 @@ def load(path) -> Checkpoint:
 
 
 #: What a resumed run may set otherwise than its checkpoint: the stop time (a later one extends the run, a
-#: finished one too; the models never read it, so the steps are the uninterrupted run's bit for bit).
-MAY_CHANGE = frozenset({"stop_time"})
+#: finished one too; the models never read it, so the steps are the uninterrupted run's bit for bit), and the
+#: results file, which the API's caller names (the command line, which names it after the run, keeps it).
+MAY_CHANGE = frozenset({"stop_time", "results"})
 
 
 def check_configuration(path, saved: dict, current: dict, default_set: str = "default") -> None:

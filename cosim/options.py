@@ -236,16 +236,18 @@ class RunOptions:
         return tuple(f"{name}={value_text(value)}" for name, value in self.parameters)
 
     def configuration(self, ssp_sha256: str, stop: float, step: float) -> Dict[str, object]:
-        """What a checkpoint records of the run and a resume must repeat (the keys of :data:`checkpoint.CONFIGURATION`).
+        """What a checkpoint records of the run and a resume must repeat (the keys of :data:`checkpoint.CONFIGURATION`,
+        and ``results``, the name of the results file, when the run writes one).
 
         ``stop`` and ``step`` are the run's, the SSD's defaults filled in.
         """
+        results = {} if self.output is None else {"results": self.output.name}
         return json.loads(json.dumps({
             "ssp_sha256": ssp_sha256, "parameter_set": self.parameter_set, "overrides": list(self.settings()),
             "stop_time": stop, "step_size": step, "algorithm": self.algorithm,
             "component_steps": dict(self.component_steps),
             "output_variables": None if self.outputs is None else list(self.outputs),
-            "output_interval": self.output_interval}))
+            "output_interval": self.output_interval, **results}))
 
 
 _FIELDS = tuple(field.name for field in fields(RunOptions))

@@ -59,8 +59,8 @@ def _component_steps(texts):
     return steps
 
 
-def _resumed_configuration(arguments) -> None:
-    """Take the options the user did not give from the checkpoint being resumed."""
+def _resumed_configuration(arguments) -> dict:
+    """Take the options the user did not give from the checkpoint being resumed; its configuration."""
     from cosim import checkpoint
 
     saved = checkpoint.load(arguments.resume).configuration
@@ -75,6 +75,7 @@ def _resumed_configuration(arguments) -> None:
     if not arguments.component_step:
         arguments.component_step = [f"{name}={step!r}" for name, step in saved["component_steps"].items()]
     arguments.replace_missing = arguments.replace_missing or saved.get("replace_missing")
+    return saved
 
 
 def _run_options(arguments, output: Path):
@@ -109,8 +110,7 @@ def run(arguments) -> None:
 
     if arguments.replace_missing and not arguments.replace:
         raise CosimError("--replace-missing applies to a component replaced with --replace; none is")
-    if arguments.resume:
-        _resumed_configuration(arguments)
+    saved = _resumed_configuration(arguments) if arguments.resume else {}
     # every path the run will write, before it starts: a run must not fail at its end for a name
     out = outputs.check_folder(arguments.out, "--out")
     if arguments.checkpoint:
@@ -119,6 +119,10 @@ def run(arguments) -> None:
     with simulation.Session(ssp_path) as session:  # the SSP read once: its system and parameter set name the results
         identity = run_system(session.structure, arguments.params)
         name = run_name(ssp_path, identity.parameter_set)
+        if saved.get("results", f"{name}.csv") != f"{name}.csv":  # a copy of the SSP by another name: its results
+            raise CosimError(f"--resume {arguments.resume}: the checkpoint is of the run whose results are "
+                             f"{quoted(saved['results'])}, this run's would be {quoted(name + '.csv')}; resume "
+                             "it with the .ssp of that name")
         written = [("--out", out / f"{name}.csv"), ("--out", out / f"{name}.csv.partial"),
                    ("--out", units_path(out / f"{name}.csv")), ("--out", out / outputs.LOCK)]
         if not arguments.no_plot:
