@@ -15,7 +15,8 @@ process lives, removed when it is done, and by the next process that makes
 one in the same place after a kill.
 
 A program this process runs to completion (the C compiler) runs through
-:func:`run_owned`, so that it ends with the process, even a killed one.
+:func:`run_owned`, so that it ends with the process, even a killed one, and
+makes its temporary files in the process's folder.
 """
 from __future__ import annotations
 
@@ -191,9 +192,14 @@ sys.exit(child.returncode)
 def run_owned(command, cwd=None) -> subprocess.CompletedProcess:
     """Run ``command`` to its end like ``subprocess.run(capture_output=True, text=True)``, but never beyond
     this process: it and every process it starts are killed when this process ends (a SIGKILL too) or an
-    exception (an interruption) leaves the call."""
+    exception (an interruption) leaves the call.
+
+    Its temporary files (gcc's ``cc*.s`` and ``cc*.o``) are made in this process's folder
+    (:func:`process_folder`, as ``$TMPDIR``): a kill leaves them there, and the next process's sweep removes
+    them with it, where in ``$TMPDIR`` itself nothing would."""
+    environment = dict(os.environ, TMPDIR=str(process_folder()))
     guard = subprocess.Popen([sys.executable, "-I", "-S", "-c", _GUARD, str(os.getpid()), *command], cwd=cwd,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             env=environment, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         stdout, stderr = guard.communicate()
     except BaseException:
