@@ -22,7 +22,7 @@ from cosim.scratch import process_folder, remove_process_folder, remove_stale
 from .execution import RunOutcome, execute_run, lost_outcome, one_line
 from .seeds import RunSpec
 
-__all__ = ['Handler', 'Task', 'OnLost', 'LocalBackend', 'DaskBackend']
+__all__ = ['Handler', 'Task', 'OnLost', 'LocalBackend', 'DaskBackend', 'worker_context']
 
 
 #: Called with each finished run; returns True to have the run executed once more.
@@ -127,6 +127,16 @@ def _keep_multiprocessing_temporaries() -> None:
         os.close(quiet)
 
 
+def worker_context():
+    """The multiprocessing context of local workers: a fork server that has imported the master and the one-line
+    start (:mod:`cosim_campaign.worker_start`), where the platform has one; else spawned workers."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["cosim_campaign.worker_start", "cosim_campaign.execution", "cosim.simulation"])
+    return context
+
+
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
     # the pool has no public way to stop a worker in the middle of a task before Python 3.14
     for process in list((getattr(pool, "_processes", None) or {}).values()):
@@ -165,12 +175,7 @@ class LocalBackend:
 
     def _pool(self, ssp_bytes: bytes) -> ProcessPoolExecutor:
         _keep_multiprocessing_temporaries()
-        if "forkserver" in multiprocessing.get_all_start_methods():
-            context = multiprocessing.get_context("forkserver")
-            context.set_forkserver_preload(["cosim_campaign.execution", "cosim.simulation"])
-        else:
-            context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
+        pool = ProcessPoolExecutor(self.workers, mp_context=worker_context(), initializer=_start_worker,
                                    initargs=(ssp_bytes, os.getpid()))
         try:
             pool.submit(_ready).result()
