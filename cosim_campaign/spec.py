@@ -128,6 +128,11 @@ class Campaign:
         return tuple(self.grid) + tuple(d.parameter for d in self.distributions) + self.seed_parameters
 
     @property
+    def run_count(self) -> int:
+        """The number of runs, counted (the product of the axes' lengths, times ``runs``), never listed."""
+        return self.runs * math.prod(len(values) for values in self.grid.values())
+
+    @property
     def points(self) -> List[Dict[str, object]]:
         """The grid points, the last grid parameter varying fastest."""
         names = list(self.grid)
@@ -309,7 +314,7 @@ def load_campaign(path) -> Campaign:
 
 def check_size(campaign: Campaign, max_runs: int = MAX_RUNS) -> int:
     """The number of runs, refused when it is beyond ``max_runs`` (before a single run is made)."""
-    runs = campaign.runs * math.prod(len(values) for values in campaign.grid.values())
+    runs = campaign.run_count
     if runs > max_runs:
         _fail(campaign.source.name, f"{runs} runs ({campaign.runs} per grid point), more than the limit of "
                                     f"{max_runs} (raise it with --max-runs, or max_runs)")

@@ -59,7 +59,7 @@ def campaign_command(arguments) -> int:
     outputs.check_folder(plan.output, "--out" if arguments.out is not None else f"{plan.source.name}: output")
     ssp_path = campaign.campaign_system(plan, system)
     if arguments.benchmark:
-        print(f"{plan.name}: {len(plan.points) * plan.runs} runs on each backend, from scratch")
+        print(f"{plan.name}: {plan.run_count} runs on each backend, from scratch")
         from cosim_tools.bench_campaign import benchmark
 
         for row in benchmark(plan, ssp_path):

@@ -118,10 +118,12 @@ def validate(path) -> str:
             import cosim_campaign as campaign
 
             plan = campaign.load_campaign(path)
+            campaign.check_size(plan)  # counted before the preflight lists every run
             ssp_path = campaign.campaign_system(plan, system)
             checked = campaign.preflight(campaign.check_parameters(plan, ssp_path), ssp_path)
-            return (f"{path.name}: valid campaign, {len(checked.points) * checked.runs} runs "
-                    f"({len(checked.points)} grid points x {checked.runs}); every value checked by the FMUs")
+            return (f"{path.name}: valid campaign, {checked.run_count} runs "
+                    f"({checked.run_count // checked.runs} grid points x {checked.runs}); every value checked by "
+                    "the FMUs")
         structure = ssp.load(path)
         try:
             for parameter_set in [None, *structure.parameter_sets]:
