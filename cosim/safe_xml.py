@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 from xml.etree import ElementTree as ET
 from xml.parsers import expat
 
@@ -39,16 +40,19 @@ class _Screen:
         self.depth -= 1
 
 
-def parse_xml(path: Path) -> ET.Element:
-    """Parse an XML file within the limits of :func:`parse_xml_bytes`; its size is checked before it is read."""
+def parse_xml(path: Path, name: Optional[str] = None) -> ET.Element:
+    """Parse an XML file within the limits of :func:`parse_xml_bytes`; its size is checked before it is read.
+
+    Messages name it ``name`` (default: its file name)."""
+    name = name or path.name
     try:
         size = path.stat().st_size
     except OSError as error:
-        raise CosimError(f"{path.name}: cannot be read ({error.strerror or error})") from None
+        raise CosimError(f"{name}: cannot be read ({error.strerror or error})") from None
     if size > MAX_XML_BYTES:
-        raise CosimError(f"{path.name}: {size} bytes of XML, more than {MAX_XML_BYTES} "
+        raise CosimError(f"{name}: {size} bytes of XML, more than {MAX_XML_BYTES} "
                          "(cosim.limits.MAX_XML_BYTES); refused")
-    return parse_xml_bytes(path.read_bytes(), path.name)
+    return parse_xml_bytes(path.read_bytes(), name)
 
 
 def parse_xml_bytes(data: bytes, name: str) -> ET.Element:

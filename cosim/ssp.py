@@ -109,8 +109,9 @@ class SystemStructure:
 
     def ssv(self, source: str) -> Dict[str, ParameterValue]:
         """The parameters of the archive's .ssv ``source``, read once (the extracted folder is this object's alone)."""
-        if source not in self._read:
-            self._read[source] = read_ssv(self.folder / source)
+        if source not in self._read:  # named inside the user's .ssp, the file they gave
+            self._read[source] = read_ssv(self.folder / source,
+                                          source if self.source is None else f"{self.source.name}: {source}")
         return dict(self._read[source])
 
     def close(self) -> None:
@@ -267,29 +268,31 @@ def check_integer(value: int, what: str) -> int:
     return value
 
 
-def read_ssv(path: Path) -> Dict[str, ParameterValue]:
-    """The parameters of an .ssv file, by name, in document order."""
+def read_ssv(path: Path, where: Optional[str] = None) -> Dict[str, ParameterValue]:
+    """The parameters of an .ssv file, by name, in document order; messages name it ``where`` (default: its file
+    name)."""
+    where = where or path.name
     if not path.is_file():
-        raise CosimError(f"{path.name}: parameter set file is missing from the SSP")
-    root = parse_xml(path)
+        raise CosimError(f"{where}: parameter set file is missing from the SSP")
+    root = parse_xml(path, where)
     if root.tag != _tag("ssv", "ParameterSet"):
-        raise CosimError(f"{path.name}: root element is {root.tag}, expected ssv:ParameterSet of SSP 1.0 or 2.0")
+        raise CosimError(f"{where}: root element is {root.tag}, expected ssv:ParameterSet of SSP 1.0 or 2.0")
     values: Dict[str, ParameterValue] = {}
     places: Dict[str, int] = {}
     for place, parameter in enumerate(root.findall("ssv:Parameters/ssv:Parameter", NS), 1):
         name = parameter.get("name")
         typed = [child for child in parameter if child.tag in {_tag("ssv", t) for t in KINDS}]
         if not name or len(typed) != 1:
-            raise CosimError(f"{path.name}: parameter {quoted(name)} needs a name and exactly one typed value")
+            raise CosimError(f"{where}: parameter {quoted(name)} needs a name and exactly one typed value")
         if name in places:
-            raise CosimError(f"{path.name}: parameter {quoted(name)} is given twice, by its Parameter elements "
+            raise CosimError(f"{where}: parameter {quoted(name)} is given twice, by its Parameter elements "
                              f"{places[name]} and {place}; keep one")
         places[name] = place
         kind = KINDS[typed[0].tag.split("}")[1]]
         text = typed[0].get("value")
         if text is None:
-            raise CosimError(f"{path.name}: parameter {quoted(name)} has no value")
-        values[name] = ParameterValue(kind, convert(text, kind, f"{path.name}: parameter {quoted(name)}"), typed[0].get("unit"))
+            raise CosimError(f"{where}: parameter {quoted(name)} has no value")
+        values[name] = ParameterValue(kind, convert(text, kind, f"{where}: parameter {quoted(name)}"), typed[0].get("unit"))
     return values
 
 

@@ -131,7 +131,8 @@ def validate(path) -> str:
                     build_system(structure, parameter_set, (), structure.start_time, structure.stop_time).terminate()
                 except CosimError as error:
                     where = f"parameter set '{parameter_set}'" if parameter_set else "its default parameters"
-                    raise CosimError(f"{path.name}: with {where}: {error}") from None
+                    text = str(error).removeprefix(f"{path.name}: ")  # named once, before the set
+                    raise CosimError(f"{path.name}: with {where}: {text}") from None
             return (f"{path.name}: valid SSP {structure.version}, {len(structure.components)} components; it "
                     f"initializes with its default parameters and with each parameter set ({', '.join(structure.parameter_sets) or 'none'})")
         finally:
