@@ -182,11 +182,11 @@ class Session:
             self._discard()
         self._replaced = replaced
         if self._system is None:
-            self._system = build_system(structure, options.parameter_set, options.settings(), structure.start_time,
+            self._system = build_system(structure, options.parameter_set, options.parameters, structure.start_time,
                                         stop, options.parameters_origin)
         else:
             try:
-                reset_system(self._system, structure, options.parameter_set, options.settings(),
+                reset_system(self._system, structure, options.parameter_set, options.parameters,
                              structure.start_time, stop, options.parameters_origin)
             except BaseException:
                 self._discard()
@@ -298,7 +298,7 @@ def _run(structure, ssp_path, options: RunOptions, saved, observers, session: Op
                                         structure.default_set)
     started = wallclock.perf_counter()
     try:
-        system = (build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop,
+        system = (build_system(structure, options.parameter_set, options.parameters, structure.start_time, stop,
                                options.parameters_origin)
                   if session is None else session._prepared(structure, options, stop,
                                                             tuple((r.component, r.sha256) for r in replaced)))

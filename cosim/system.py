@@ -11,7 +11,7 @@ import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from . import limits, ssp
 from .errors import CosimError, CosimWarning, quoted
@@ -114,11 +114,14 @@ def stepping_order(structure: SystemStructure) -> List[str]:
 
 
 def collect_parameters(structure: SystemStructure, parameter_set: Optional[str],
-                        overrides: Sequence[str], overrides_origin: str = "parameters") -> Dict[str, tuple]:
+                        overrides: Sequence[Tuple[str, object]], overrides_origin: str = "parameters"
+                        ) -> Dict[str, tuple]:
     """Parameter values by "component.variable": (value or text, type or None, unit, origin).
 
     An origin is what a message names: the ``.ssv`` in the archive, or ``overrides_origin`` (``parameters``
     from the API, ``--set`` from the command line); :func:`cosim.simulation.simulate` puts the ``.ssp`` before it.
+    ``overrides`` are ``(component.variable, value)`` pairs (:attr:`cosim.options.RunOptions.parameters`): a value
+    as the caller gave it, a text of ``--set`` or a Python bool or number, each read as its variable's type.
     """
     values: Dict[str, tuple] = {}
 
@@ -143,8 +146,7 @@ def collect_parameters(structure: SystemStructure, parameter_set: Optional[str],
             add_set(structure.ssv(source), source, level=system)
     else:
         add_set(structure.parameter_set(parameter_set), f"parameter set {parameter_set}")
-    for text in overrides:
-        name, value = parse_override(text, overrides_origin)
+    for name, value in overrides:
         values[name] = (value, None, None, overrides_origin)
     return values
 
@@ -275,11 +277,12 @@ def _warn_open_inputs(structure: SystemStructure, slaves: Dict[str, Slave], log:
 
 
 def build_system(structure: SystemStructure, parameter_set: Optional[str] = None,
-                 overrides: Sequence[str] = (), start_time: float = 0.0,
+                 overrides: Sequence[Tuple[str, object]] = (), start_time: float = 0.0,
                  stop_time: Optional[float] = None, overrides_origin: str = "parameters") -> System:
     """Instantiate, parameterize, connect and initialize the components of ``structure``.
 
-    ``overrides`` are ``component.variable=value`` texts; messages name them by ``overrides_origin``.
+    ``overrides`` are ``(component.variable, value)`` pairs (:func:`collect_parameters`); messages name them by
+    ``overrides_origin``.
     """
     log: List[LogRecord] = []
     values = collect_parameters(structure, parameter_set, overrides, overrides_origin)
@@ -332,7 +335,8 @@ def _initialize(system: System, start_time: float, stop_time: Optional[float]) -
 
 
 def reset_system(system: System, structure: SystemStructure, parameter_set: Optional[str] = None,
-                 overrides: Sequence[str] = (), start_time: float = 0.0, stop_time: Optional[float] = None,
+                 overrides: Sequence[Tuple[str, object]] = (), start_time: float = 0.0,
+                 stop_time: Optional[float] = None,
                  overrides_origin: str = "parameters") -> None:
     """Make ``system`` what :func:`build_system` would build with these parameters, from its own instances.
 
@@ -367,8 +371,8 @@ def _apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple], units)
         if variable.causality not in _PARAMETER_CAUSALITIES:
             raise CosimError(f"{where}{quoted(name)} is an {variable.causality}, not a parameter")
         variable_kind = kind(variable)
-        if given is None:  # text from the caller
-            value = convert(value, variable_kind, f"{origin} {name}")
+        if given is None:  # from the caller: a text of --set, or a Python value of the API
+            value = _as_kind(value, variable_kind, f"{origin} {name}")
         elif given != variable_kind and not (given == "Integer" and variable_kind == "Real"):
             raise CosimError(f"{where}parameter {quoted(name)} is given as {given} but the variable is "
                              f"{variable.type}")
@@ -387,6 +391,26 @@ def _apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple], units)
         slaves[component].set_start_value(variable_name, value)
         applied[name] = value
     return applied
+
+
+def _as_kind(value, variable_kind: str, what: str):
+    """The caller's ``value`` as a value of ``variable_kind``: a text read as ``--set`` reads it (and quoted as
+    written), a Python value checked as given, and shown as the caller wrote it (``True``, ``1.5``), not as a text."""
+    if isinstance(value, str):
+        return convert(value, variable_kind, what)
+    given = type(value).__name__
+    if variable_kind == "Boolean":
+        if isinstance(value, bool):
+            return value
+        raise CosimError(f"{what}: {value!r} is {'an' if given[0] in 'aeiou' else 'a'} {given}, not a bool "
+                         "(True or False)")
+    if isinstance(value, bool):
+        raise CosimError(f"{what}: {value!r} is a bool, not {'an integer' if variable_kind == 'Integer' else 'a number'}")
+    if variable_kind == "Integer":
+        if not isinstance(value, int):
+            raise CosimError(f"{what}: {value!r} is a {given}, not an integer")
+        return ssp.check_integer(value, what)
+    return value
 
 
 def _check_range(variable, value, what: str) -> None:

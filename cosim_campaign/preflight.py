@@ -86,7 +86,7 @@ def preflight(campaign: Campaign, ssp_path, specs: Optional[Sequence[RunSpec]] =
 
 
 def _try(structure, campaign: Campaign, options: RunOptions, step: float, stop: float, start_tick: int) -> None:
-    system = build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop)
+    system = build_system(structure, options.parameter_set, options.parameters, structure.start_time, stop)
     try:
         component, _, variable = SAMPLE_PERIOD.partition(".")
         if component in system.slaves and variable in system.slaves[component].variables:

@@ -130,7 +130,7 @@ def soak(ssp_path, hours: float = 24.0, segments: int = 24, parameter_set: Optio
         if segments < 1 or total_ticks % segments:
             raise CosimError(f"soak: {hours!r} h is not {segments} whole segments of communication steps")
         started = wallclock.perf_counter()
-        system = build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop)
+        system = build_system(structure, options.parameter_set, options.parameters, structure.start_time, stop)
         try:
             sample_period = system.slaves["controller"].get_value("sample_period")
             report = SoakReport(hours, step, sample_period, 0.0, 0.0)

@@ -133,7 +133,7 @@ def test_the_controllers_lag_is_zero_or_at_least_a_nanosecond(fmu_paths, tmp_pat
 def _shipped_values(ssp_path):
     """Every parameter value the shipped parameter sets and the experiments give, with its FMU's class name."""
     from cosim import ssp as ssp_module
-    from cosim.system import collect_parameters
+    from cosim.system import collect_parameters, parse_override
 
     structure = ssp_module.load(ssp_path)
     try:
@@ -142,7 +142,7 @@ def _shipped_values(ssp_path):
         for case in experiment_cases().values():
             settings[case.parameter_set].extend(case.settings)
         for parameter_set in sets:
-            for overrides in [()] + [[text] for text in settings.get(parameter_set, [])]:
+            for overrides in [()] + [[parse_override(text)] for text in settings.get(parameter_set, [])]:
                 for name, (value, kind, _, origin) in collect_parameters(structure, parameter_set, overrides,
                                                                           "parameters").items():
                     component, _, variable = name.partition(".")
