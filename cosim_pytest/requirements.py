@@ -99,6 +99,9 @@ def _window(result, column: str, start: float, stop: Optional[float], unit: Opti
     if data.dtype[column] == np.bool_ and not boolean:
         raise ValueError(f"{column} is a Boolean: its rms, bias or bound means nothing; require it with "
                          "assert_never")
+    if boolean and data.dtype[column] != np.bool_:  # no unit to ask for: a number is never "true"
+        raise ValueError(f"{column} is a number, not a Boolean: assert_never requires a true/false output to stay "
+                         "false; bound a number with assert_below")
     factor, offset = _scale(result, column, unit)
     time = data["time"]
     start = _number("start", start)
@@ -171,12 +174,16 @@ def assert_below(result, column: str, limit: float, start: float = 0.0, stop: Op
 def assert_settles(result, column: str, band: float, within: float, unit: Optional[str] = None) -> float:
     """Require ``|x| <= band`` from ``t = within`` to the end of the run; return the settling time.
 
-    The settling time is the first time after which ``|x|`` stays inside the band.
+    The settling time is the first time after which ``|x|`` stays inside the band. A run that ends before
+    ``within`` fails: it cannot show that ``x`` stays inside the band from then on.
     """
     __tracebackhide__ = True
     data = _data(result)
     band, within = _number("band", band), _number("within", within)
     values, time, _ = _window(result, column, float(data["time"][0]) if len(data) else 0.0, None, unit)
+    if time[-1] < within - 1e-9:  # its window [within, end] is outside the run: nothing shows it stays settled
+        raise RequirementError(f"{column} settling inside ±{band:g}{_unit(unit)} by {within:g} s: the run ends at "
+                               f"{float(time[-1]):g} s, too short to show it")
     outside = np.nonzero(np.abs(values) > band)[0]
     settled = 0.0 if len(outside) == 0 else (float(time[outside[-1] + 1]) if outside[-1] + 1 < len(time)
                                               else math.inf)
