@@ -54,6 +54,8 @@ _BEYOND = 2**1024  # the first integer beyond every float
 
 
 class _LongInteger:
+    """A JSON integer of more than ``_INTEGER_DIGITS`` digits, by its length only (never read into an int)."""
+
     def __init__(self, text: str):
         self.digits = len(text.lstrip("-"))
 
@@ -62,7 +64,7 @@ class _LongInteger:
 
 
 def _bounded_integer(text: str):
-    return int(text) if len(text) <= _INTEGER_DIGITS else _LongInteger(text)
+    return int(text) if len(text.lstrip("-")) <= _INTEGER_DIGITS else _LongInteger(text)
 
 
 def _unique_keys(pairs) -> dict:

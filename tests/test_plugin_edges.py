@@ -6,20 +6,11 @@ so (issue 22).
 ``assert_never`` on a Real column asked which unit its bound was in (``say which unit the bound is in:
 unit='arcsec'``): it has neither a unit nor a bound.
 """
-import numpy as np
 import pytest
 
 from cosim import simulate
 from cosim_pytest.requirements import RequirementError, assert_never, assert_settles
-
-
-@pytest.fixture
-def data():
-    """A run's structured array, 0-10 s: a decaying attitude inside 1e-6 from the start, a tether never slack."""
-    time = np.arange(201) * 0.05
-    array = np.zeros(len(time), dtype=[("time", float), ("vehicle.slack", bool), ("vehicle.attitude", float)])
-    array["time"], array["vehicle.attitude"] = time, 1e-6 * np.exp(-time)
-    return array
+from test_requirement_windows import data  # noqa: F401  (the fixture: a 0-10 s run whose attitude decays from 1e-6)
 
 
 def test_a_run_that_ends_before_the_settling_time_fails_as_too_short(data):

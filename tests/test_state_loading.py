@@ -24,7 +24,7 @@ from plant_fmu.fmus.autocollimator import Autocollimator
 from plant_fmu.fmus.orbital_subsatellite import OrbitalSubsatellite
 from plant_fmu.fmus.stepper_table import StepperTable
 from test_fmi_semantics import ERROR, OK, Instance
-from test_state_recovery import HEADER, deserialize, edited, serialize
+from test_state_recovery import HEADER, _set, deserialize, edited, serialize
 
 SLAVES = {cls.__name__: cls for cls in (AirBearingVehicle, OrbitalSubsatellite, StepperTable, Autocollimator,
                                         PointingController)}
@@ -136,15 +136,6 @@ def _dotted(path):
     return text
 
 
-def _replaced(path, value):
-    def edit(state):
-        *parents, last = path
-        for key in parents:
-            state = state[key]
-        state[last] = value
-    return edit
-
-
 def _one_named_line(name, errors):
     assert len(errors) == 1, errors
     assert "\n" not in errors[0]
@@ -164,13 +155,13 @@ def test_every_field_of_the_wrong_kind_or_size_is_refused_at_deserialization_nam
         for value in EDITS:
             if value is True and isinstance(saved, bool) or value is None and path == NULLABLE:
                 continue  # a state as valid as the saved one
-            status, applied, errors = _try(instance, edited(data, _replaced(path, value)))
+            status, applied, errors = _try(instance, edited(data, _set(path, value)))
             where = _dotted(path)
             assert (status, applied) == (ERROR, False), (where, value)  # refused before anything is applied
             message = _one_named_line(name, errors)
             assert f"the FMU state's {where} " in message, message
     for path, value in ((("model", "surplus"), 1.0), (("model",), {})):  # an extra field; every field missing
-        status, applied, errors = _try(instance, edited(data, _replaced(path, value)))
+        status, applied, errors = _try(instance, edited(data, _set(path, value)))
         assert (status, applied) == (ERROR, False)
         assert "the FMU state's model" in _one_named_line(name, errors)
     assert _run(instance, name, SAVED_AT, AFTER) == expected  # nothing of any of them was applied
@@ -185,16 +176,16 @@ def test_the_message_names_the_field_and_its_domain(fmu_paths, tmp_path):
         state = ctypes.c_void_p()
         assert instance.dll.fmi2GetFMUstate(instance.c, ctypes.byref(state)) == OK
         data = serialize(instance, state)
-        status, applied, errors = _try(instance, edited(data, _replaced(("model", "rate"), 1e308)))
+        status, applied, errors = _try(instance, edited(data, _set(("model", "rate"), 1e308)))
         assert (status, applied) == (ERROR, False)
         assert errors == ["AirBearingVehicle: the FMU state's model.rate = 1e+308 is outside its domain "
                           "[-100.0, 100.0] rad/s"]
         status, _, errors = _try(instance, edited(data, lambda state: state["model"]["noise"].pop("spare")))
         assert errors == ["AirBearingVehicle: the FMU state's model.noise.spare is missing"]
-        status, _, errors = _try(instance, edited(data, _replaced(("model", "noise", "words", 1), 10**30)))
+        status, _, errors = _try(instance, edited(data, _set(("model", "noise", "words", 1), 10**30)))
         assert errors == ["AirBearingVehicle: the FMU state's model.noise.words[1] is an integer of 31 digits, "
                           "not an integer"]
-        status, _, errors = _try(instance, edited(data, _replaced(("model", "noise", "words", 1), 2**64)))
+        status, _, errors = _try(instance, edited(data, _set(("model", "noise", "words", 1), 2**64)))
         assert errors == ["AirBearingVehicle: the FMU state's model.noise.words[1] = 18446744073709551616 is "
                           "outside its domain [0, 18446744073709551615]"]
     finally:
