@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Dict, Optional, Sequence
+from typing import Dict, Optional, Sequence, Tuple
 
 from . import ssp
 from .errors import CosimError, quoted
@@ -24,11 +24,14 @@ def parse_override(text: str, origin: str = "--set") -> tuple:
 
 
 def collect_parameters(structure: SystemStructure, parameter_set: Optional[str],
-                        overrides: Sequence[str], overrides_origin: str = "parameters") -> Dict[str, tuple]:
+                        overrides: Sequence[Tuple[str, object]], overrides_origin: str = "parameters"
+                        ) -> Dict[str, tuple]:
     """Parameter values by "component.variable": (value or text, type or None, unit, origin).
 
     An origin is what a message names: the ``.ssv`` in the archive, or ``overrides_origin`` (``parameters``
     from the API, ``--set`` from the command line); :func:`cosim.simulation.simulate` puts the ``.ssp`` before it.
+    ``overrides`` are ``(component.variable, value)`` pairs (:attr:`cosim.options.RunOptions.parameters`): a value
+    as the caller gave it, a text of ``--set`` or a Python bool or number, each read as its variable's type.
     """
     values: Dict[str, tuple] = {}
 
@@ -53,8 +56,7 @@ def collect_parameters(structure: SystemStructure, parameter_set: Optional[str],
             add_set(structure.ssv(source), source, level=system)
     else:
         add_set(structure.parameter_set(parameter_set), f"parameter set {parameter_set}")
-    for text in overrides:
-        name, value = parse_override(text, overrides_origin)
+    for name, value in overrides:
         values[name] = (value, None, None, overrides_origin)
     return values
 
@@ -77,8 +79,8 @@ def apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple], units) 
         if variable.causality not in _PARAMETER_CAUSALITIES:
             raise CosimError(f"{where}{quoted(name)} is an {variable.causality}, not a parameter")
         variable_kind = kind(variable)
-        if given is None:  # text from the caller
-            value = convert(value, variable_kind, f"{origin} {name}")
+        if given is None:  # from the caller: a text of --set, or a Python value of the API
+            value = _as_kind(value, variable_kind, f"{origin} {name}")
         elif given != variable_kind and not (given == "Integer" and variable_kind == "Real"):
             raise CosimError(f"{where}parameter {quoted(name)} is given as {given} but the variable is "
                              f"{variable.type}")
@@ -97,6 +99,26 @@ def apply_parameters(slaves: Dict[str, Slave], values: Dict[str, tuple], units) 
         slaves[component].set_start_value(variable_name, value)
         applied[name] = value
     return applied
+
+
+def _as_kind(value, variable_kind: str, what: str):
+    """The caller's ``value`` as a value of ``variable_kind``: a text read as ``--set`` reads it (and quoted as
+    written), a Python value checked as given, and shown as the caller wrote it (``True``, ``1.5``), not as a text."""
+    if isinstance(value, str):
+        return convert(value, variable_kind, what)
+    given = type(value).__name__
+    if variable_kind == "Boolean":
+        if isinstance(value, bool):
+            return value
+        raise CosimError(f"{what}: {value!r} is {'an' if given[0] in 'aeiou' else 'a'} {given}, not a bool "
+                         "(True or False)")
+    if isinstance(value, bool):
+        raise CosimError(f"{what}: {value!r} is a bool, not {'an integer' if variable_kind == 'Integer' else 'a number'}")
+    if variable_kind == "Integer":
+        if not isinstance(value, int):
+            raise CosimError(f"{what}: {value!r} is a {given}, not an integer")
+        return ssp.check_integer(value, what)
+    return value
 
 
 def _check_range(variable, value, what: str) -> None:

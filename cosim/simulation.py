@@ -143,7 +143,7 @@ def simulate(ssp_path, options: Optional[RunOptions] = None, *, observers: Seque
 
 def _built(structure: ssp.SystemStructure, options: RunOptions, stop: float):
     """The system of ``structure`` built with the run's parameters (:func:`cosim.system.build_system`)."""
-    return build_system(structure, options.parameter_set, options.settings(), structure.start_time, stop,
+    return build_system(structure, options.parameter_set, options.parameters, structure.start_time, stop,
                         options.parameters_origin)
 
 
@@ -195,7 +195,7 @@ class Session:
             self._system = _built(structure, options, stop)
         else:
             try:
-                reset_system(self._system, structure, options.parameter_set, options.settings(),
+                reset_system(self._system, structure, options.parameter_set, options.parameters,
                              structure.start_time, stop, options.parameters_origin)
             except BaseException:
                 self._discard()

@@ -11,7 +11,7 @@ import ctypes
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from . import limits, ssp
 from .errors import CosimError, CosimWarning, quoted
@@ -233,11 +233,12 @@ def _warn_open_inputs(structure: SystemStructure, slaves: Dict[str, Slave], log:
 
 
 def build_system(structure: SystemStructure, parameter_set: Optional[str] = None,
-                 overrides: Sequence[str] = (), start_time: float = 0.0,
+                 overrides: Sequence[Tuple[str, object]] = (), start_time: float = 0.0,
                  stop_time: Optional[float] = None, overrides_origin: str = "parameters") -> System:
     """Instantiate, parameterize, connect and initialize the components of ``structure``.
 
-    ``overrides`` are ``component.variable=value`` texts; messages name them by ``overrides_origin``.
+    ``overrides`` are ``(component.variable, value)`` pairs (:func:`collect_parameters`); messages name them by
+    ``overrides_origin``.
     """
     log: List[LogRecord] = []
     values = collect_parameters(structure, parameter_set, overrides, overrides_origin)
@@ -290,7 +291,8 @@ def _initialize(system: System, start_time: float, stop_time: Optional[float]) -
 
 
 def reset_system(system: System, structure: SystemStructure, parameter_set: Optional[str] = None,
-                 overrides: Sequence[str] = (), start_time: float = 0.0, stop_time: Optional[float] = None,
+                 overrides: Sequence[Tuple[str, object]] = (), start_time: float = 0.0,
+                 stop_time: Optional[float] = None,
                  overrides_origin: str = "parameters") -> None:
     """Make ``system`` what :func:`build_system` would build with these parameters, from its own instances.
 

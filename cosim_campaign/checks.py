@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Dict, Optional
@@ -23,7 +22,7 @@ __all__ = ["campaign_system", "check_parameters", "check_size"]
 
 def check_size(campaign: Campaign, max_runs: int = MAX_RUNS) -> int:
     """The number of runs, refused when it is beyond ``max_runs`` (before a single run is made)."""
-    runs = campaign.runs * math.prod(len(values) for values in campaign.grid.values())
+    runs = campaign.run_count
     if runs > max_runs:
         raise CosimError(f"{campaign.source.name}: {runs} runs ({campaign.runs} per grid point), more than the limit "
                          f"of {max_runs} (raise it with --max-runs, or max_runs)")

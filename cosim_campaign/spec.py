@@ -123,6 +123,11 @@ class Campaign:
         return tuple(self.grid) + tuple(d.parameter for d in self.distributions) + self.seed_parameters
 
     @property
+    def run_count(self) -> int:
+        """The number of runs, counted (the product of the axes' lengths, times ``runs``), never listed."""
+        return self.runs * math.prod(len(values) for values in self.grid.values())
+
+    @property
     def points(self) -> List[Dict[str, object]]:
         """The grid points, the last grid parameter varying fastest."""
         names = list(self.grid)

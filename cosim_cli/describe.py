@@ -118,10 +118,12 @@ def validate(path) -> str:
             import cosim_campaign as campaign
 
             plan = campaign.load_campaign(path)
+            campaign.check_size(plan)  # counted before the preflight lists every run
             ssp_path = campaign.campaign_system(plan, system)
             checked = campaign.preflight(campaign.check_parameters(plan, ssp_path), ssp_path)
-            return (f"{path.name}: valid campaign, {counted(len(checked.points) * checked.runs, 'run')} "
-                    f"({counted(len(checked.points), 'grid point')} x {checked.runs}); every value checked by the FMUs")
+            return (f"{path.name}: valid campaign, {counted(checked.run_count, 'run')} "
+                    f"({counted(checked.run_count // checked.runs, 'grid point')} x {checked.runs}); every value "
+                    "checked by the FMUs")
         structure = ssp.load(path)
         try:
             for parameter_set in [None, *structure.parameter_sets]:
@@ -129,7 +131,8 @@ def validate(path) -> str:
                     build_system(structure, parameter_set, (), structure.start_time, structure.stop_time).terminate()
                 except CosimError as error:
                     where = f"parameter set '{parameter_set}'" if parameter_set else "its default parameters"
-                    raise CosimError(f"{path.name}: with {where}: {error}") from None
+                    text = str(error).removeprefix(f"{path.name}: ")  # named once, before the set
+                    raise CosimError(f"{path.name}: with {where}: {text}") from None
             return (f"{path.name}: valid SSP {structure.version}, {counted(len(structure.components), 'component')}; it "
                     f"initializes with its default parameters and with each parameter set ({', '.join(structure.parameter_sets) or 'none'})")
         finally:

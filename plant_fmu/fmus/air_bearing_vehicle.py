@@ -2,9 +2,10 @@
 import math
 
 from fmu_runtime.model_slave import ModelSlave
+from fmu_runtime.state_format import Record
 from fmu_runtime.variables import parameters_of, real_output
 from plant_fmu import vehicle
-from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE, tethered_body
+from plant_fmu.fmus import LENGTH_ON_THE_VEHICLE, planar_body_state, tethered_body
 
 
 _parameter = parameters_of(vehicle.AirBearingVehicleParameters())  # each parameter starts at the model's default
@@ -64,6 +65,7 @@ class AirBearingVehicle(ModelSlave):
         _body["slack"],
     )
     INPUTS = ("attach_point",)
+    MODEL_STATE = Record(planar_body_state(vehicle.AirBearingVehicle, VARIABLES))
 
     def make_model(self, parameters):
         return vehicle.AirBearingVehicle(vehicle.AirBearingVehicleParameters(**parameters), self.attach_point)
