@@ -29,6 +29,7 @@ from math import hypot, isfinite
 
 from fmu_runtime.errors import (
     ParameterError,
+    ResultError,
     require_finite,
     require_finite_input,
     require_finite_results,
@@ -243,32 +244,40 @@ class PlanarBody:
         disturbance = 0.0
         px, py, q = self._position_x, self._position_y, self._angle
         vx, vy, w = self._velocity_x, self._velocity_y, self._rate
-        for index in range(count):
-            t = time + index * h
-            t_half = t + half_h
-            if drawn:
-                disturbance = disturbance_rms * normal()
-            a1x, a1y, a1w = f(t, px, py, q, vx, vy, w, lever, disturbance)[:3]
-            vx2, vy2, w2 = vx + half_h * a1x, vy + half_h * a1y, w + half_h * a1w
-            a2x, a2y, a2w = f(t_half, px + half_h * vx, py + half_h * vy, q + half_h * w, vx2, vy2, w2,
-                              lever, disturbance)[:3]
-            vx3, vy3, w3 = vx + half_h * a2x, vy + half_h * a2y, w + half_h * a2w
-            a3x, a3y, a3w = f(t_half, px + half_h * vx2, py + half_h * vy2, q + half_h * w2, vx3, vy3, w3,
-                              lever, disturbance)[:3]
-            vx4, vy4, w4 = vx + h * a3x, vy + h * a3y, w + h * a3w
-            a4x, a4y, a4w = f(t + h, px + h * vx3, py + h * vy3, q + h * w3, vx4, vy4, w4, lever, disturbance)[:3]
-            px += sixth_h * (vx + 2.0 * (vx2 + vx3) + vx4)
-            py += sixth_h * (vy + 2.0 * (vy2 + vy3) + vy4)
-            q += sixth_h * (w + 2.0 * (w2 + w3) + w4)
-            vx += sixth_h * (a1x + 2.0 * (a2x + a3x) + a4x)
-            vy += sixth_h * (a1y + 2.0 * (a2y + a3y) + a4y)
-            w += sixth_h * (a1w + 2.0 * (a2w + a3w) + a4w)
         try:
+            for index in range(count):
+                t = time + index * h
+                t_half = t + half_h
+                if drawn:
+                    disturbance = disturbance_rms * normal()
+                a1x, a1y, a1w = f(t, px, py, q, vx, vy, w, lever, disturbance)[:3]
+                vx2, vy2, w2 = vx + half_h * a1x, vy + half_h * a1y, w + half_h * a1w
+                a2x, a2y, a2w = f(t_half, px + half_h * vx, py + half_h * vy, q + half_h * w, vx2, vy2, w2,
+                                  lever, disturbance)[:3]
+                vx3, vy3, w3 = vx + half_h * a2x, vy + half_h * a2y, w + half_h * a2w
+                a3x, a3y, a3w = f(t_half, px + half_h * vx2, py + half_h * vy2, q + half_h * w2, vx3, vy3, w3,
+                                  lever, disturbance)[:3]
+                vx4, vy4, w4 = vx + h * a3x, vy + h * a3y, w + h * a3w
+                a4x, a4y, a4w = f(t + h, px + h * vx3, py + h * vy3, q + h * w3, vx4, vy4, w4, lever, disturbance)[:3]
+                px += sixth_h * (vx + 2.0 * (vx2 + vx3) + vx4)
+                py += sixth_h * (vy + 2.0 * (vy2 + vy3) + vy4)
+                q += sixth_h * (w + 2.0 * (w2 + w3) + w4)
+                vx += sixth_h * (a1x + 2.0 * (a2x + a3x) + a4x)
+                vy += sixth_h * (a1y + 2.0 * (a2y + a3y) + a4y)
+                w += sixth_h * (a1w + 2.0 * (a2w + a3w) + a4w)
             self._commit(time + step_size, px, py, q, vx, vy, w, attach_point, self._reference_x, disturbance, noise)
-        except ValueError:
+        except ResultError:
             if mark is not None:
                 noise.rewind(mark)
             raise
+        except (ValueError, ArithmeticError) as error:
+            # the substeps diverged before the check (cos of an infinite angle is "math domain error"):
+            # refused as a result like any other, the model and its generator as they were
+            if mark is not None:
+                noise.rewind(mark)
+            raise ResultError(f"the step from t = {time!r} s by {step_size!r} s diverged within its {count} RK4 "
+                              f"substeps of {h!r} s ({error}): the parameters make the integration unstable; "
+                              "a smaller max_step may hold it") from None
 
     def state_derivative(self, state, attach_point, disturbance_torque=0.0, time=0.0):
         """Return the time derivative of the 6-state vector (the model's right-hand side).

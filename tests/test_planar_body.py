@@ -150,3 +150,22 @@ def test_any_communication_step_is_planned_in_substeps_of_max_step(name, step_si
     assert model.substep_count(step_size) == max(1, math.ceil(step_size / 0.05 * (1 - 1e-9)))
     model.step(0.0, step_size, 0.0)
     assert model.time == step_size and math.isfinite(model.attitude)
+
+
+def test_a_step_that_diverges_inside_its_substeps_is_a_named_result_error_that_changes_nothing():
+    # rotational_damping 1e3 N m s lies inside its declared domain but makes the explicit RK4 diverge: the
+    # attitude overflows within the substeps and cos(inf) raised an unnamed "math domain error" after the
+    # disturbance generator had already drawn the step's numbers (found by an outside attack on issue 21)
+    parameters = AirBearingVehicleParameters(rotational_damping=1e3, disturbance_torque_psd=1e-6, seed=7,
+                                             initial_rate=1e-3)
+    model = AirBearingVehicle(parameters)
+    model.initialize(0.0)
+    before = model.get_state()
+    with pytest.raises(ResultError, match=r"diverged within its \d+ RK4 substeps.*max_step"):
+        for step in range(100):
+            model.step(0.5 * step, 0.5, 0.0)
+            before = model.get_state()
+    assert model.get_state() == before  # the model and its generator as before the refused step
+    fresh = AirBearingVehicle(parameters)
+    fresh.set_state(before)
+    assert fresh.get_state() == model.get_state()
