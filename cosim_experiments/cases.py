@@ -12,7 +12,7 @@ from plant_fmu.stepper import INCH
 
 from . import paper
 
-__all__ = ['DEFAULT_SEEDS', 'STOP_TIME', 'NOMINAL_RATIO', 'NOMINAL_TIME_CONSTANT', 'CM_ERRORS', 'FIG10_RATIO', 'REALISTIC_CM_OFFSET', 'FIG12_MOVES', 'VERIFICATION_STEPS', 'REFERENCE_STEP', 'EXPERIMENTS', 'ACTUATOR_SPEEDS', 'ACTUATOR_RAMPS', 'Case', 'experiment_cases', 'LABORATORY', 'SEEDS', 'Experiment', 'RUN_EXPERIMENTS',
+__all__ = ['DEFAULT_SEEDS', 'STOP_TIME', 'NOMINAL_RATIO', 'NOMINAL_TIME_CONSTANT', 'CM_ERRORS', 'FIG10_RATIO', 'REALISTIC_CM_OFFSET', 'FIG12_MOVES', 'VERIFICATION_STEPS', 'REFERENCE_STEP', 'EXPERIMENTS', 'ACTUATOR_SPEEDS', 'ACTUATOR_RAMPS', 'ACTUATOR_LAGS', 'Case', 'experiment_cases', 'LABORATORY', 'SEEDS', 'Experiment', 'RUN_EXPERIMENTS',
            'Match', 'match']
 
 
@@ -50,6 +50,8 @@ FIG12_MOVES = (1.0, 0.5, 0.1, 0.02)
 #: seed 1: the paper names neither (plant_fmu.stepper).
 ACTUATOR_SPEEDS = (2.5, 2.0, 0.5, 0.1, 0.05, 0.02)
 ACTUATOR_RAMPS = (0.0, 0.1, 1.0)
+#: ... and the tau = 0 design on a linear lag of these time constants [s] as the table (the lag_model_table set).
+ACTUATOR_LAGS = (0.05, 0.1, 0.2, 0.4)
 
 
 #: Communication steps of the verification study [s]; T = 0.5 s is a whole multiple of each.
@@ -117,6 +119,9 @@ def experiment_cases(experiments: Sequence[str] = EXPERIMENTS) -> Dict[str, Case
                     cases[f"table2_actuator/{tau:g}/{speed:g}/{ramp:g}"] = _fine_pointing(
                         f"controller.time_constant={tau:g}", f"table.slew_speed={speed * INCH!r}",
                         f"table.acceleration_time={ramp:g}", noisy=False)
+        for lag in ACTUATOR_LAGS:
+            cases[f"table2_lag/{lag:g}"] = Case("lag_model_table", ("controller.time_constant=0",
+                                                                    f"table.time_constant={lag:g}"), False)
     if "fig11" in experiments:
         for offset in CM_ERRORS:
             for ratio in paper.TABLE1:

@@ -13,7 +13,8 @@ import numpy as np
 
 from . import paper
 from cosim_metrics.pointing import ARCSEC, PSD_SEGMENT, attitude_psd, controller_samples
-from .cases import ACTUATOR_RAMPS, ACTUATOR_SPEEDS, CM_ERRORS, FIG10_RATIO, NOMINAL_TIME_CONSTANT, REALISTIC_CM_OFFSET
+from .cases import (ACTUATOR_LAGS, ACTUATOR_RAMPS, ACTUATOR_SPEEDS, CM_ERRORS, FIG10_RATIO, NOMINAL_RATIO, NOMINAL_TIME_CONSTANT,
+                    REALISTIC_CM_OFFSET)
 from .noise_fit import TARGETS, TOLERANCE, at_fitted_noise
 
 __all__ = ['TITLES', 'reference', 'link', 'findings_lines']
@@ -44,6 +45,8 @@ def link(key: str) -> str:
 
 #: what "holds" means for the actuator sweep: q_bar rms below twice this [arcsec]
 FLIGHT_RMS = 1.0
+#: a table that brings q_bar within this fraction of Table 2's tau = 0 row reproduces it
+CLOSE = 0.1
 
 
 def _v(campaign, key: str, metric: str) -> float:
@@ -101,36 +104,42 @@ def _noise_floor(campaign) -> List[str]:
     values, sigma = fit["values"], fit["noise"] / ARCSEC
     rows = carried["rows"]
 
-    def ratios(ratios_q):  # the range of simulation / paper over the rows, q_bar / m
+    def ratios(ratios_q):  # simulation / paper over the rows, q_bar / m: one value, or the range
         parts = []
         for index, metric in enumerate(("qbar_rms_20_500", "m_rms_200_500")):
-            found = [rows[f"table1/{r:g}"][metric] / paper.TABLE1[r][index] for r in ratios_q]
-            parts.append(f"{min(found):.2f}-{max(found):.2f}")
+            found = [f"{rows[f'table1/{r:g}'][metric] / paper.TABLE1[r][index]:.2f}" for r in ratios_q]
+            parts.append(found[0] if min(found) == max(found) else f"{min(found)}-{max(found)}")
         return " / ".join(parts)
 
-    groups = {"≤ 0.05": [r for r in paper.TABLE1 if r <= 0.05], "0.1-0.5": [r for r in paper.TABLE1 if 0.1 <= r <= 0.5],
-              "≥ 1": [r for r in paper.TABLE1 if r >= 1.0]}
+    # the fitted row apart: Fig. 9 is Table 1's R/Q = 0.5, the fit's target; the others check it
+    fitted = NOMINAL_RATIO
+    groups = {"≤ 0.05": [r for r in paper.TABLE1 if r <= 0.05],
+              "0.1": [r for r in paper.TABLE1 if 0.05 < r < fitted], "≥ 1": [r for r in paper.TABLE1 if r >= 1.0]}
     fast = groups["≥ 1"]
     m_fast = [rows[f"table1/{r:g}"]["m_rms_200_500"] for r in fast]
     check = max(abs(a - b) for a, b in carried["check"].values())
     held = fit.get("parameter_set_noise")
+    stated = float(campaign.parameters["sensor.noise_rms"]) / ARCSEC
     lines[0] += (
         f" One noise for both of Fig. 9's numbers: Brent's bounded minimisation over σ in "
         f"[{fit['bracket'][0]:g}, {fit['bracket'][1]:g}] arcsec of J = (q_bar/{TARGETS['qbar_rms_20_500']:.2f} - 1)² "
         f"+ (m/{TARGETS['m_rms_200_500']:.2f} - 1)², each the co-simulation's mean over the same "
-        f"{len(fit['seeds'])} seeds at σ ({len(fit['evaluations'])} evaluations, tolerance "
+        f"{len(fit['seeds'])} seeds carried from {stated:.2f} arcsec to σ by the linear loop's √(A² + (σ/{stated:.2f})² "
+        f"(R² - A²)), A the noise-free run ({len(fit['evaluations'])} evaluations, tolerance "
         f"{TOLERANCE / ARCSEC:g} arcsec; the co-simulation, not the design loop, whose lag plant gives "
         f"{noise['qbar_rms'] / math.sqrt(max(simulated ** 2 - tail ** 2, 0.0)) - 1:.0%} more q_bar than the stepper), "
-        f"gives σ* = {sigma:.3f} arcsec: q_bar {values['qbar_rms_20_500']:.3f}, m {values['m_rms_200_500']:.3f} "
-        f"(J = {fit['misfit']:.1e}); alone, q_bar would need {carried['alone']['qbar_rms_20_500']:.3f} and m "
-        f"{carried['alone']['m_rms_200_500']:.3f}. Table 1 and Fig. 11 at σ* (columns 'at σ*': each row's noise "
-        f"share scaled by σ*/{float(campaign.parameters['sensor.noise_rms']) / ARCSEC:.2f} in quadrature to its noise-free run, which gives the fit's own co-simulated point "
-        f"to {check:.0e} arcsec), as simulation / paper for q_bar / m: "
-        + "; ".join(f"R/Q {name}: {ratios(group)}" for name, group in groups.items())
+        f"gives σ* = {sigma:.3f} arcsec; co-simulated at σ* over the same seeds, the check, q_bar "
+        f"{values['qbar_rms_20_500']:.3f} and m {values['m_rms_200_500']:.3f} (J = {fit['misfit']:.1e}; the carrying "
+        f"to {check:.0e} arcsec); alone, q_bar would need {carried['alone']['qbar_rms_20_500']:.3f} and m "
+        f"{carried['alone']['m_rms_200_500']:.3f}. Table 1 and Fig. 11 carried to σ* the same way (columns 'at σ*'), "
+        f"as simulation / paper for q_bar / m: the fitted row R/Q = {fitted:g}, {ratios([fitted])}; the others, a "
+        "check: " + "; ".join(f"R/Q {name}: {ratios(group)}" for name, group in groups.items())
         + f". m at R/Q ≥ 1 ({min(m_fast):.2f}-{max(m_fast):.2f} against the paper's "
         f"{min(paper.TABLE1[r][1] for r in fast):.2f}-{max(paper.TABLE1[r][1] for r in fast):.2f}) stays unexplained. "
         "`tethered-pointing run --params effective_noise` runs Fig. 9 at σ*"
-        + (f" (the set holds {held / ARCSEC:.3f} arcsec)." if held else "."))
+        + (f" (the set holds {held / ARCSEC:.3f} arcsec, "
+           + ("within the fit's tolerance)." if abs(held - fit["noise"]) <= TOLERANCE
+              else f"{abs(held - fit['noise']) / ARCSEC:.4f} arcsec from the fit).") if held else "."))
     return lines
 
 
@@ -273,27 +282,38 @@ def _actuator(campaign, move: float) -> str:
     paper_ratio = paper.TABLE2[0.0][0] / paper.TABLE2[NOMINAL_TIME_CONSTANT][0]
 
     def span(keys, index):
-        values = [grid[key][index] for key in keys]
-        return f"{min(values):.2f}-{max(values):.2f}"
+        values = [f"{grid[key][index]:.2f}" for key in keys]
+        return values[0] if min(values) == max(values) else f"{min(values)}-{max(values)}"
 
     def one_inch(key):
         return move_duration(INCH, StepperTableParameters(slew_speed=key[0] * INCH, acceleration_time=key[1]))
 
-    text = (f"(a) The table's speed v and ramp t_a, swept (seed 1; `--set table.slew_speed=V --set "
-            f"table.acceleration_time=TA`, v {min(ACTUATOR_SPEEDS):g}-{max(ACTUATOR_SPEEDS):g} in/s, t_a "
-            f"{min(ACTUATOR_RAMPS):g}-{max(ACTUATOR_RAMPS):g} s). The paper names neither; its Fig. 12a moves "
-            f"1.0 in within one {sample:g} s sample, so the hardware could have been any table with 1 in/v + t_a "
-            f"≤ {sample:g} s; every one of the grid ({len(allowed)} of {len(grid)}) gives q_bar {span(allowed, 0)} at τ = 0 and {span(allowed, 1)} "
-            f"at τ = {NOMINAL_TIME_CONSTANT:g} (paper {paper.TABLE2[0.0][0]} and "
-            f"{paper.TABLE2[NOMINAL_TIME_CONSTANT][0]}). Where both designs hold {2 * FLIGHT_RMS:g} arcsec, slower "
-            f"tables degrade them alike (τ = 0 over τ = {NOMINAL_TIME_CONSTANT:g} at most {ratio:.2f}, paper "
-            f"{paper_ratio:.2f})")
+    admitted = "; ".join(f"{v:g} in/s with t_a = {', '.join(f'{ta:g}' for w, ta in allowed if w == v)} s"
+                         for v in sorted({v for v, _ in allowed}, reverse=True))
+    lags = {lag: _v(campaign, f"table2_lag/{lag:g}", "qbar_rms_20_500") for lag in ACTUATOR_LAGS}
+    text = (f"(a) The table's speed v and ramp t_a over a grid of {len(ACTUATOR_SPEEDS)} speeds "
+            f"({min(ACTUATOR_SPEEDS):g}-{max(ACTUATOR_SPEEDS):g} in/s) and {len(ACTUATOR_RAMPS)} ramps "
+            f"({min(ACTUATOR_RAMPS):g}-{max(ACTUATOR_RAMPS):g} s), seed 1 (`--set table.slew_speed=V --set "
+            f"table.acceleration_time=TA`). The paper names neither; its Fig. 12a moves 1.0 in within one "
+            f"{sample:g} s sample, which admits only tables with 1 in/v + t_a ≤ {sample:g} s: {len(allowed)} of the "
+            f"{len(grid)} grid points ({admitted}). On them q_bar is {span(allowed, 0)} at τ = 0 and "
+            f"{span(allowed, 1)} at τ = {NOMINAL_TIME_CONSTANT:g} (paper {paper.TABLE2[0.0][0]} and "
+            f"{paper.TABLE2[NOMINAL_TIME_CONSTANT][0]})")
+    if any(math.isfinite(q) for q in lags.values()):
+        near = [lag for lag, q in lags.items() if abs(q / paper.TABLE2[0.0][0] - 1) <= CLOSE]
+        text += (f"; a linear lag of L = {min(lags):g}-{max(lags):g} s as the table instead (`--params "
+                 f"lag_model_table --set table.time_constant=L`, the τ = 0 design) gives q_bar "
+                 f"{min(lags.values()):.2f}-{max(lags.values()):.2f} at τ = 0: "
+                 + (f"L = {', '.join(f'{lag:g}' for lag in near)} s comes within {CLOSE:.0%} of the τ = 0 row" if near
+                    else "neither kind of table reproduces the τ = 0 row"))
+    text += (f". Where both designs hold {2 * FLIGHT_RMS:g} arcsec, slower tables degrade them alike (τ = 0 over "
+             f"τ = {NOMINAL_TIME_CONSTANT:g} at most {ratio:.2f}, paper {paper_ratio:.2f})")
     if zero_only:
         text += "; τ = 0 alone loses the start-up from 80 arcsec at " + ", ".join(
             f"v = {v:g} in/s, t_a = {ta:g} s (τ = {NOMINAL_TIME_CONSTANT:g}: {grid[(v, ta)][1]:.2f}; a 1 in move "
             f"takes {one_inch((v, ta)):.0f} s)" for v, ta in zero_only)
     if neither:
-        text += f"; at {', '.join(f'{v:g}' for v in neither)} in/s both do"
+        text += f"; at {', '.join(f'{v:g}' for v in neither)} in/s both designs lose it"
     outside = all(key not in allowed for key in zero_only)
     verdict = ("within its text the hardware behaves like τ = 0 here, and Table 2's τ = 0 row needs another cause; "
                "only a table far slower than Fig. 12a shows separates the two designs, and then by divergence"

@@ -29,20 +29,20 @@ from controller_fmu.design import ControllerDesign
 from cosim import ssp
 from cosim.errors import CosimError
 from cosim.options import parse_parameters
-from cosim.simulation import simulate
+from cosim.simulation import shared_session
 from cosim_campaign.backends import LocalBackend
-from cosim_metrics import pointing
 from fmu_runtime.units import ARCSEC
 from plant_fmu import orbital_parameters, vehicle
 
-from .kite_window import ARM_CASE, REQUIREMENT, window_analysis
+from .kite_metrics import COMPARISON_STOP, TRANSIENT, WINDOW, margins, run_metrics
+from .kite_window import ARM_CASE, REALISTIC_ARM, window_analysis
 from .runs import Work, WorkOutcome, lost_work, run_work
 
-#: The paper on the flight: orientation control "on the order of 1 arcsec".
-FLIGHT_CLAIM = 1.0  # arcsec
-WINDOW = 50.0  # s, the windows of the feasibility check
-TRANSIENT = 20.0  # s, the transient from 80 arcsec, as in the paper's 20-500 s
-COMPARISON_STOP = 500.0  # s, the paper's window ends at 500 s
+__all__ = ["SHARED", "KEPT_COLUMNS", "KiteCase", "CASES", "LUMPED_SEGMENTS", "SEEDED_SEGMENTS", "TETHER_SEEDS", "TETHER_STOPS",
+           "TetherLine", "tether_lines", "tether_cases", "MARGIN_SEEDS", "MARGIN_CASES", "ACQUIRED",
+           "REALISTIC_ARM_CASE", "acquisition_cases", "run_case", "shared_fmu_digests", "orbit_numbers",
+           "stiffness_ratio", "Summary", "summary", "run_beside", "run"]
+
 SHARED = ("StepperTable.fmu", "Autocollimator.fmu", "PointingController.fmu")
 KEPT_COLUMNS = ("time", "vehicle.attitude", "controller.attitude_prior", "table.position", "table.saturated",
                 "vehicle.tension", "vehicle.line_of_action_angle", "vehicle.moment_arm", "vehicle.tether_angle")
@@ -75,128 +75,48 @@ CASES: Dict[str, KiteCase] = {
                                    "orbit, inertial pointing on a turntable"),
 }
 
-#: The tether's damping over its range and a lumped line, in both pointing modes, seed 1 only (issue 27 item 2):
-#: the default line is CASES' seed 1.  The inertial runs end after the window (1020 ± 71 s over 5 seeds).
-LUMPED_SEGMENTS = 4  # the first string modes within 2 % (sin(k pi/2N)), one 0.05 s substep
+#: The tether's damping over its range and lumped lines of N segments, in both pointing modes (issue 27 item 2),
+#: each against the default line (CASES' runs) seed by seed: the same noise, so a difference is the line's.  The
+#: inertial runs end after the window.  A lumped line costs about 5 times the massless line's run, 25 times with
+#: 8 segments (their substeps, plant_fmu.lumped_tether): N = 4, whose first string modes are within 2 % of the
+#: taut string's, runs the seeds of the loss factors, N = 2 and 8 the first seed only.
+LUMPED_SEGMENTS = (2, 4, 8)
+SEEDED_SEGMENTS = 4
+TETHER_SEEDS = 3  # the first seeds of the campaign
 TETHER_STOPS = {"local_vertical": COMPARISON_STOP, "inertial": 1250.0}
 
 
-def _tether_cases() -> Dict[str, KiteCase]:
-    """By key ``tether/<line>/<mode>``; the default line has no settings: it is CASES' run of seed 1."""
+@dataclass(frozen=True)
+class TetherLine:
+    """One line of the tether campaign: its label, its ``--set`` texts and how many of the seeds it runs."""
+
+    label: str
+    settings: Tuple[str, ...]
+    seeds: int
+
+
+def tether_lines() -> Tuple[TetherLine, ...]:
+    """The loss factors 0 and :data:`~plant_fmu.orbital_parameters.TETHER_LOSS_FACTOR_RANGE`'s ends (the default
+    is CASES' line) and the lumped lines of :data:`LUMPED_SEGMENTS`."""
     p = orbital_parameters.OrbitalSubsatelliteParameters()
-    lines = []
-    for eta in sorted({0.0, orbital_parameters.TETHER_LOSS_FACTOR, *orbital_parameters.TETHER_LOSS_FACTOR_RANGE}):
-        default = eta == orbital_parameters.TETHER_LOSS_FACTOR
-        lines.append((f"loss factor {eta:g}" + (" (default)" if default else ""),
-                      () if default else (f"vehicle.tether_damping={eta * math.sqrt(p.tether_stiffness * p.mass)!r}",)))
-    lines.append((f"lumped, N = {LUMPED_SEGMENTS}", (f"vehicle.tether_segments={LUMPED_SEGMENTS}",)))
-    return {f"tether/{label}/{mode}": KiteCase("kite", mode, settings, stop, label)
-            for label, settings in lines for mode, stop in TETHER_STOPS.items()}
+    lines = [TetherLine(f"loss factor {eta:g}", (f"vehicle.tether_damping={eta * math.sqrt(p.tether_stiffness * p.mass)!r}",),
+                        TETHER_SEEDS) for eta in (0.0, *orbital_parameters.TETHER_LOSS_FACTOR_RANGE)]
+    lines += [TetherLine(f"lumped, N = {n}", (f"vehicle.tether_segments={n}",),
+                         TETHER_SEEDS if n == SEEDED_SEGMENTS else 1) for n in LUMPED_SEGMENTS]
+    return tuple(lines)
 
 
-TETHER_CASES: Dict[str, KiteCase] = _tether_cases()
+def tether_cases() -> Dict[str, Tuple[KiteCase, int]]:
+    """By key ``tether/<line>/<mode>``: the case and the number of seeds it runs."""
+    return {f"tether/{line.label}/{mode}": (KiteCase("kite", mode, line.settings, stop, line.label), line.seeds)
+            for line in tether_lines() for mode, stop in TETHER_STOPS.items()}
 
 
-# ----------------------------------------------------------------------------------------------------------------
-# One run
-
-
-def _rms(values: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else math.nan
-
-
-def _peak_frequency(values: np.ndarray, step: float) -> float:
-    """Frequency [Hz] of the largest peak of the Welch spectrum of ``values`` (above 0.01 Hz)."""
-    from scipy import signal
-
-    if len(values) < 256:
-        return math.nan
-    frequency, density = signal.welch(values - np.mean(values), fs=1.0 / step, nperseg=min(4096, len(values)))
-    band = frequency > 0.01
-    return float(frequency[band][np.argmax(density[band])])
-
-
-def run_metrics(data: np.ndarray, sample_period: float, stop_time: float) -> Dict[str, object]:
-    """Attitude rms, feasibility window, attach-point travel and tension variation of one run.
-
-    Angles in arcsec, lengths in mm, times in s.  ``feasible_until`` is the end
-    of the last window of :data:`WINDOW` seconds, counted from the end of the
-    transient, before the first whose true attitude rms exceeds
-    :data:`REQUIREMENT`; ``censored`` says that no window did within the run.
-    """
-    samples = pointing.controller_samples(data, sample_period)
-    time = samples.time
-    starts = np.arange(TRANSIENT, stop_time - WINDOW + 1e-9, WINDOW)
-    windows = []
-    for start in starts:
-        inside = (time >= start - 1e-9) & (time < start + WINDOW - 1e-9)
-        windows.append((float(start), _rms(samples.attitude[inside]) / ARCSEC,
-                        _rms(samples.attitude_prior[inside]) / ARCSEC))
-    failed = [start for start, true_rms, _ in windows if not true_rms < REQUIREMENT]
-    censored = not failed
-    until = stop_time if censored else failed[0]
-    held_from, held_until = _longest_hold(windows)
-    full = data["time"]
-    saturated = np.nonzero(data["table.saturated"])[0]
-    saturated_at = float(full[saturated[0]]) if len(saturated) else math.nan
-    # the attach point and the tension over the feasible window; a case that never holds 1 arcsec: until the
-    # table reaches its travel (or to the end)
-    end = until if until > TRANSIENT else (saturated_at if math.isfinite(saturated_at) else stop_time)
-    in_window = (full >= TRANSIENT - 1e-9) & (full < end - 1e-9)
-    feasible = (time >= TRANSIENT - 1e-9) & (time < until - 1e-9)
-    comparison = (time >= TRANSIENT - 1e-9) & (time <= COMPARISON_STOP + 1e-9)
-    late = (time >= 200.0 - 1e-9) & (time <= COMPARISON_STOP + 1e-9)
-    tension = data["vehicle.tension"][in_window]
-    attach = data["table.position"][in_window]
-    psi = data["vehicle.line_of_action_angle"]
-    end_index = min(int(np.searchsorted(full, until - 1e-9)), len(full) - 1)
-    return {
-        "true_rms_20_500": _rms(samples.attitude[comparison]) / ARCSEC,
-        "qbar_rms_20_500": _rms(samples.attitude_prior[comparison]) / ARCSEC,
-        "m_rms_200_500": _rms(samples.innovation[late]) / ARCSEC,
-        "feasible_until": float(until),
-        "censored": bool(censored),
-        "true_rms_feasible": _rms(samples.attitude[feasible]) / ARCSEC,
-        "qbar_rms_feasible": _rms(samples.attitude_prior[feasible]) / ARCSEC,
-        "line_of_action_at_end": math.degrees(float(psi[end_index])),
-        "held_from": held_from, "held_until": held_until,
-        "true_rms_held": _rms(samples.attitude[(time >= held_from - 1e-9) & (time < held_until - 1e-9)]) / ARCSEC,
-        "tension_variation_held": _variation(data["vehicle.tension"][(full >= held_from - 1e-9)
-                                                                     & (full < held_until - 1e-9)]),
-        **{f"line_of_action_at_hold_{name}": (math.degrees(float(psi[min(int(np.searchsorted(full, t - 1e-9)),
-                                                                            len(full) - 1)])) if math.isfinite(t)
-                                               else math.nan) for name, t in (("start", held_from),
-                                                                              ("end", held_until))},
-        "saturated_at": saturated_at,
-        "attach_mean": float(np.mean(attach)) * 1e3,
-        "attach_span": float(np.ptp(attach)) * 1e3,
-        "attach_max": float(np.max(np.abs(attach))) * 1e3,
-        "tension_mean": float(np.mean(tension)),
-        "tension_variation": float(np.ptp(tension) / np.mean(tension)),
-        "tension_relative_std": float(np.std(tension) / np.mean(tension)),
-        "tension_peak_frequency": _peak_frequency(tension, float(full[1] - full[0])),
-        "windows": windows,
-    }
-
-
-def _variation(tension: np.ndarray) -> float:
-    """(max - min) / mean of a tension record (NaN when empty)."""
-    return float(np.ptp(tension) / np.mean(tension)) if len(tension) else math.nan
-
-
-def _longest_hold(windows) -> Tuple[float, float]:
-    """Start and end [s] of the longest run of consecutive windows whose true attitude rms is below
-    :data:`REQUIREMENT` (the first such run if several are as long; ``(nan, nan)`` if none passes)."""
-    best, start = (math.nan, math.nan), None
-    for index, (begin, true_rms, _) in enumerate(windows + [(math.inf, math.inf, math.inf)]):
-        if true_rms < REQUIREMENT and index < len(windows):
-            start = begin if start is None else start
-        elif start is not None:
-            end = begin if index < len(windows) else windows[-1][0] + WINDOW
-            if not end - start <= best[1] - best[0]:
-                best = (start, end)
-            start = None
-    return best
+#: The settling test's margins (issue 27 item 5, tests/test_kite_system.py): its 300 s runs in both modes over this
+#: many seeds (the window's end, 1200 s runs at 4 times the cost, has the main case's seeds only).
+MARGIN_SEEDS = 64
+MARGIN_CASES = {f"margins/{mode}": KiteCase("kite", mode, (), 300.0, mode.replace("_", "-") + " pointing")
+                for mode in ("local_vertical", "inertial")}
 
 
 #: The cases of :func:`acquisition_cases`, without and with the schedule.
@@ -205,23 +125,38 @@ ACQUIRED = ("inertial_acquired", "inertial_scheduled")
 
 def acquisition_cases(analysis: Dict[str, object], parameters) -> Dict[str, "KiteCase"]:
     """Inertial pointing acquired at ψ = -ψ_limit, the design loop's 1 arcsec limit, without and with the gain
-    schedule; each run lasts until the design loop's window ends, plus 300 s."""
+    schedule (each run lasts until the design loop's window ends, plus 300 s); and from ψ = 0 with the realistic
+    attach arm, until the table's travel ends, plus 150 s (:data:`REALISTIC_ARM_CASE`)."""
     n = parameters.orbital_rate
     limit = math.radians(analysis["requirement"]["angle_deg"])
     scheduled = math.radians(analysis["schedule"]["requirement"]["angle_deg"])
+    travel_end = math.radians(analysis["realistic_travel"]["angles_deg"][1])
     target = f"vehicle.target_angle={limit!r}"
     return {
-        "inertial_acquired": KiteCase("kite", "inertial", (target,), 100.0 * round((2 * limit / n + 300) / 100),
+        "inertial_acquired": KiteCase("kite", "inertial", (target,), _whole_windows(2 * limit / n + 300),
                                       f"orbit, inertial pointing acquired at ψ = −{math.degrees(limit):.1f}°"),
         "inertial_scheduled": KiteCase("kite", "inertial", (target, "controller.gain_schedule=true"),
-                                       100.0 * round(((limit + scheduled) / n + 300) / 100),
-                                       f"the same with the gain schedule 1/cos ψ")}
+                                       _whole_windows((limit + scheduled) / n + 300),
+                                       "the same with the gain schedule 1/cos ψ"),
+        REALISTIC_ARM_CASE: KiteCase("kite", "inertial", (f"vehicle.attach_arm={REALISTIC_ARM!r}",),
+                                     _whole_windows(travel_end / n + 150),
+                                     f"orbit, inertial pointing, attach arm a = {REALISTIC_ARM:g} m")}
+
+
+#: The case of the realistic attach arm: the report gives it in its text only (its run is shorter than 500 s).
+REALISTIC_ARM_CASE = "inertial_realistic_arm"
+
+
+def _whole_windows(duration: float) -> float:
+    """``duration`` [s] rounded up to whole 50 s windows after the transient."""
+    return TRANSIENT + WINDOW * math.ceil((duration - TRANSIENT) / WINDOW)
 
 
 def run_case(system_path: str, key: str, case: KiteCase, seed: int, keep: bool) -> Tuple[str, int, dict, object]:
     """One run of ``case`` with the sensor seeded by ``seed``: ``(key, seed, metrics, kept columns or None)``."""
-    result = simulate(system_path, parameter_set=case.parameter_set,
-                      parameters={**parse_parameters(case.settings), "sensor.seed": seed}, stop_time=case.stop_time)
+    # the worker's FMU instances, reset between runs: the same results as new ones, without their setup
+    result = shared_session(system_path).simulate(parameter_set=case.parameter_set, stop_time=case.stop_time,
+                                                  parameters={**parse_parameters(case.settings), "sensor.seed": seed})
     data = result.data
     if case.system == "lab":  # the laboratory vehicle has no line of action of its own: the tether's angle
         data = _with_lab_columns(data)
@@ -315,7 +250,8 @@ def stiffness_ratio(parameters: orbital_parameters.OrbitalSubsatelliteParameters
     return gravity / (PointingController(design).gains.K[0] * design.tension_over_inertia)
 
 
-def _summary(values: Sequence[float]) -> "Summary":
+def summary(values: Sequence[float]) -> "Summary":
+    """Mean, spread and count of ``values`` (:class:`Summary`)."""
     values = np.asarray(values, dtype=float)
     return Summary(float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else math.nan,
                    len(values))
@@ -340,21 +276,23 @@ def run_beside(lab_ssp, seeds: Sequence[int], backend=None) -> Dict[str, object]
 
 
 def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Optional[int] = None,
-        cases: Optional[Sequence[str]] = None, backend=None,
-        tether_cases: Sequence[str] = tuple(TETHER_CASES)) -> Dict[str, object]:
+        cases: Optional[Sequence[str]] = None, backend=None, tether: bool = True,
+        margin_seeds: int = MARGIN_SEEDS) -> Dict[str, object]:
     """Run the KITE cases and the laboratory beside them over ``seeds``; everything the report needs.
 
     ``cases``: keys of :data:`CASES` and of :func:`acquisition_cases` (default: all).
-    ``tether_cases`` (of :data:`TETHER_CASES`) run with the first seed only; their metrics are
-    ``result["tether"][key]``.
+    ``tether``: the tether campaign (:func:`tether_cases`, each line on the first of ``seeds``), whose metrics
+    are ``result["tether"][key]``, one per seed.  ``margin_seeds``: the runs of :data:`MARGIN_CASES` (0: none),
+    summed up by :func:`~cosim_experiments.kite_metrics.margins` in ``result["margins"]``.
 
     The runs go to a campaign backend (``backend``, or ``jobs`` local worker
-    processes), as every run of ``tethered-pointing reproduce`` does.
+    processes), as every run of ``tethered-pointing reproduce`` does, the longest first.
 
     ``kite_ssp`` defaults to the KITE system next to ``lab_ssp``
     (:func:`cosim_build.builder.kite_ssp_path`).
     """
     from cosim_build.builder import kite_ssp_path
+    from plant_fmu.stepper import StepperTableParameters
 
     started = wallclock.perf_counter()
     lab_ssp = Path(lab_ssp)
@@ -363,15 +301,20 @@ def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Op
         raise CosimError(f"{kite_ssp}: no KITE system next to {lab_ssp.name} (tethered-pointing build writes it)")
     paths = {"lab": lab_ssp, "kite": kite_ssp}
     numbers = orbit_numbers(kite_ssp)
-    from plant_fmu.stepper import StepperTableParameters
-
     analysis = window_analysis(numbers["parameters"], numbers["design"], numbers["sensor_noise"],
                                StepperTableParameters().travel_limit)
     known = {**CASES, **acquisition_cases(analysis, numbers["parameters"])}
     cases = tuple(known) if cases is None else tuple(cases)
+    # the margins' first seeds are the main cases' runs (their windows up to 300 s, their holds, are the same)
+    shared = {key: key.split("/", 1)[1] in cases and set(seeds) <= set(range(1, margin_seeds + 1))
+              for key in MARGIN_CASES}
+    extra = {**({key: (case, seeds[:count]) for key, (case, count) in tether_cases().items()} if tether else {}),
+             **{key: (case, [seed for seed in range(1, margin_seeds + 1) if not (shared[key] and seed in seeds)])
+                for key, case in MARGIN_CASES.items() if margin_seeds}}
     backend = backend or LocalBackend(jobs, task=run_work, on_lost=lost_work)
     outcomes: List[Tuple[str, int, dict, object]] = []
     failures: List[str] = []
+    seconds: Dict[str, float] = {}  # worker time by campaign: the cases, the tether's, the margins'
 
     def handle(work: Work, outcome: WorkOutcome) -> bool:
         if outcome.status == "lost" and work.key not in retried:
@@ -379,42 +322,46 @@ def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Op
             return True  # a dead worker: once more, as for every campaign run
         if outcome.status == "ok":
             outcomes.append(outcome.value)
-            if outcome.value[0] in TETHER_CASES:
-                tether_seconds.append(outcome.wall_time)
+            part = outcome.value[0].split("/", 1)[0] if outcome.value[0] in extra else "cases"
+            seconds[part] = seconds.get(part, 0.0) + outcome.wall_time
         else:
             failures.append(f"{work.key}: {outcome.error}")
         return False
 
     retried: set = set()
-    tether_seconds: List[float] = []  # the tether campaign's run times, for the report
     for system in ("lab", "kite"):  # one backend run per .ssp: the backend ships one archive to its workers
-        items = [Work(f"kite/{key}/seed {seed}", "kite", (key, known[key], seed, seed == seeds[0]))
+        items = [(known[key], Work(f"kite/{key}/seed {seed}", "kite", (key, known[key], seed, seed == seeds[0])))
                  for key in cases if known[key].system == system for seed in seeds]
-        items += [Work(f"kite/{key}/seed {seeds[0]}", "kite", (key, TETHER_CASES[key], seeds[0], False))
-                  for key in tether_cases if TETHER_CASES[key].system == system and TETHER_CASES[key].settings]
-        if items:
-            backend.run(paths[system].read_bytes(), items, handle)
+        items += [(case, Work(f"kite/{key}/seed {seed}", "kite", (key, case, seed, False)))
+                  for key, (case, chosen) in extra.items() if case.system == system for seed in chosen]
+        if items:  # the longest first, so that the workers finish together
+            backend.run(paths[system].read_bytes(), [work for _, work in sorted(items, key=lambda i: -_cost(i[0]))],
+                        handle)
     if failures:
         raise CosimError(f"KITE runs failed: {failures[0]}" + (f" (and {len(failures) - 1} more)"
                                                                if len(failures) > 1 else ""))
-    runs: Dict[str, List[dict]] = {key: [] for key in cases}
+    runs: Dict[str, List[dict]] = {key: [] for key in (*cases, *extra)}
     data: Dict[str, np.ndarray] = {}
-    tether: Dict[str, dict] = {}
     # in seed order, whatever order the workers finished in: the statistics are then the same bit for bit
     for key, seed, metrics, kept in sorted(outcomes, key=lambda outcome: (outcome[0], outcome[1])):
-        if key in TETHER_CASES:
-            tether[key] = metrics
-            continue
         runs[key].append(metrics)
         if kept is not None:
             data[key] = kept
-    for key in tether_cases:  # the default line: the main case's first seed
-        if not TETHER_CASES[key].settings and runs.get(TETHER_CASES[key].parameter_set):
-            tether[key] = runs[TETHER_CASES[key].parameter_set][0]
-    statistics = {key: {name: _summary([m[name] for m in metrics]) for name in metrics[0]
-                        if name not in ("windows", "censored")} for key, metrics in runs.items()}
-    return {"cases": {key: known[key] for key in cases}, "seeds": tuple(seeds), "runs": runs,
-            "statistics": statistics, "data": data, "numbers": numbers, "analysis": analysis,
-            "digests": shared_fmu_digests(lab_ssp, kite_ssp), "paths": {"lab": lab_ssp.name, "kite": kite_ssp.name},
-            "tether": tether, "tether_seconds": float(sum(tether_seconds)),
-            "wall_time": wallclock.perf_counter() - started}
+    statistics = {key: {name: summary([m[name] for m in runs[key]]) for name in runs[key][0]
+                        if name not in ("windows", "censored")} for key in cases if runs[key]}
+    found = {key.split("/", 1)[1]: (runs[key.split("/", 1)[1]] if shared[key] else []) + runs[key]
+             for key in MARGIN_CASES if runs.get(key)}
+    return {"cases": {key: known[key] for key in cases}, "seeds": tuple(seeds),
+            "runs": {key: runs[key] for key in cases}, "statistics": statistics, "data": data, "numbers": numbers,
+            "analysis": analysis, "digests": shared_fmu_digests(lab_ssp, kite_ssp),
+            "paths": {"lab": lab_ssp.name, "kite": kite_ssp.name},
+            "tether": {key: runs[key] for key in extra if key.startswith("tether/")},
+            "margins": {mode: margins(found[mode], MARGIN_CASES[f"margins/{mode}"].stop_time) for mode in found},
+            "seconds": seconds, "wall_time": wallclock.perf_counter() - started}
+
+
+def _cost(case: KiteCase) -> float:
+    """A run's relative cost, to order the work: its length, times about 5 on a lumped line of fewer than 8
+    segments and 25 on one of 8 or more (their substeps, :mod:`plant_fmu.lumped_tether`)."""
+    segments = next((int(s.split("=", 1)[1]) for s in case.settings if s.startswith("vehicle.tether_segments=")), 0)
+    return case.stop_time * (25.0 if segments >= 8 else 5.0 if segments else 1.0)

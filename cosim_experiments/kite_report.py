@@ -1,4 +1,5 @@
-"""The report's section on KITE in orbit: its table rows, its text and its figure, from :func:`kite.run`."""
+"""The report's section on KITE in orbit: its table rows and its text, from :func:`kite.run` (its figure:
+:mod:`.kite_figure`)."""
 from __future__ import annotations
 
 import math
@@ -7,15 +8,13 @@ from typing import List, Optional
 
 import numpy as np
 
-from fmu_runtime.units import ARCSEC
-
-#: The paper on the flight: orientation control "on the order of 1 arcsec".
 from controller_fmu.sampled import MAX_SCHEDULE_GAIN
+from plant_fmu.orbital_parameters import TETHER_LOSS_FACTOR, TETHER_LOSS_FACTOR_RANGE
 
-from .kite import ACQUIRED, FLIGHT_CLAIM, TRANSIENT, WINDOW, Summary
-from .kite_window import REQUIREMENT
+from .kite import ACQUIRED, REALISTIC_ARM_CASE, Summary, summary, tether_lines
+from .kite_metrics import FLIGHT_CLAIM, TRANSIENT
 
-__all__ = ["comparison_rows", "figure", "report_lines"]
+__all__ = ["comparison_rows", "report_lines"]
 
 def _stat(result, key, metric) -> Optional[Summary]:
     return result["statistics"].get(key, {}).get(metric)
@@ -30,25 +29,28 @@ def comparison_rows(result) -> List[tuple]:
     for key, case in result["cases"].items():
         experiment, command = f"KITE in orbit: {case.label}", case.command(result["paths"])
         window = key in ("inertial",)  # the cases whose 1 arcsec window ends within the run
-        metric, quantity = (("true_rms_feasible", "true attitude rms over the 1 arcsec window") if window
+        metric, quantity = (("true_rms_feasible", "true attitude rms over the 1 arcsec window from 20 s") if window
                             else ("true_rms_held", "true attitude rms over the longest 1 arcsec hold")
-                            if key in ACQUIRED else ("true_rms_20_500", "true attitude rms 20-500 s"))
+                            if key in ACQUIRED else ("true_rms_to_travel", "true attitude rms from 20 s to the "
+                                                     "table's travel") if key == REALISTIC_ARM_CASE
+                            else ("true_rms_20_500", "true attitude rms 20-500 s"))
         rows.append((experiment, quantity, "arcsec", command, FLIGHT_CLAIM, _stat(result, key, metric),
                      claim + ("" if key != "inertial_arm" else "; an attach arm leaves a ramp the loop lags")))
         rows.append((experiment, "q_bar rms 20-500 s", "arcsec", command, None, _stat(result, key, "qbar_rms_20_500"),
                      "simulation only"))
         if window:
-            rows.append((experiment, "1 arcsec window (50 s rms) ends at", "s", command, None,
+            rows.append((experiment, "1 arcsec from 20 s until (the first 50 s window above)", "s", command, None,
                          _stat(result, key, "feasible_until"), "simulation only"))
-        if key in ACQUIRED:
+        if key in ACQUIRED or key == REALISTIC_ARM_CASE:
             rows += [(experiment, f"longest 1 arcsec hold (50 s rms) {name}", "s", command, None,
                       _stat(result, key, f"held_{name}"), "simulation only") for name in ("from", "until")]
-        if key == "inertial_arm":
+        if key in ("inertial_arm", REALISTIC_ARM_CASE):
             rows.append((experiment, "the table reaches its travel at", "s", command, None,
                          _stat(result, key, "saturated_at"), "simulation only"))
-        for metric, quantity, unit in (("attach_mean", "attach point, mean after the transient", "mm"),
-                                       ("attach_span", "attach point travel after the transient", "mm"),
-                                       ("tension_variation", "tension variation (max - min)/mean", "")):
+        for metric, quantity, unit in (("attach_mean", "attach point, mean over the longest 1 arcsec hold", "mm"),
+                                       ("attach_span", "attach point travel over the longest 1 arcsec hold", "mm"),
+                                       ("tension_variation", "tension (max - min)/mean over the longest 1 arcsec "
+                                                             "hold", "")):
             rows.append((experiment, quantity, unit, command, None, _stat(result, key, metric), "simulation only"))
     return rows
 
@@ -73,7 +75,7 @@ def _acquisition(result) -> List[str]:
         return (f"from {_seconds(s['held_from'])} to {_seconds(s['held_until'])} s (ψ = "
                 f"{s['line_of_action_at_hold_start'].mean:.0f}° to {s['line_of_action_at_hold_end'].mean:.0f}°, "
                 f"{s['held_until'].mean - s['held_from'].mean:.0f} s, {_cell(s['true_rms_held'])} arcsec rms, "
-                f"tension {100 * s['tension_variation_held'].mean:.0f} % peak to peak)")
+                f"tension {100 * s['tension_variation'].mean:.0f} % peak to peak)")
 
     return [f"**The window acquired at −ψ_limit.** Acquired from 80 arcsec at ψ = "
             f"−{analysis['requirement']['angle_deg']:.1f}° (`vehicle.target_angle`, the design loop's 1 arcsec limit; "
@@ -86,16 +88,45 @@ def _acquisition(result) -> List[str]:
             f"{schedule['requirement']['angle_deg']:.1f}° (stable to {schedule['stability']['angle_deg']:.1f}°); "
             f"through the master it holds {hold(scheduled)}: its moves, 1/cos ψ larger at the start, ring the "
             + ("undamped" if result["numbers"]["parameters"].tether_damping == 0 else "damped")
-            + " elastic mode, whose tension swing times the noise-driven lever torques the body. With a "
-            f"realistic attach arm a = {realistic['arm']:g} m the zero-torque position −c − a tan ψ leaves the "
-            f"±{analysis['travel']['travel_limit'] * 1e3:.1f} mm travel at ψ = {low:.1f}° and {high:.1f}°: a "
-            f"window of {math.radians(high - low) / n:.0f} s, schedule or not.", ""]
+            + " elastic mode, whose tension swing times the noise-driven lever torques the body. "
+            + _realistic_arm(result), ""]
+
+
+def _realistic_arm(result) -> str:
+    """The realistic attach arm: the table's travel, the linear lag of the ramp, and the run that shows the window."""
+    analysis, n = result["analysis"], result["numbers"]["orbital_rate"]
+    realistic = analysis["realistic_travel"]
+    low, high = realistic["angles_deg"]
+    text = (f"A realistic attach arm, a = {realistic['arm']:g} m: the zero-torque position −c − a tan ψ stays "
+            f"within the ±{analysis['travel']['travel_limit'] * 1e3:.1f} mm travel only from ψ = {low:.1f}° to "
+            f"{high:.1f}° ({math.radians(high - low) / n:.0f} s of travel, not of pointing), and moves there at "
+            f"a n/cos²ψ ≥ {realistic['arm'] * n * 1e3:.2f} mm/s, which the integral action follows with a lag of "
+            f"(a n)/K3 = {realistic['ramp_lag']:.0f} arcsec (the linear estimate)")
+    s = result["statistics"].get(REALISTIC_ARM_CASE)
+    if s is not None:
+        held = (f"holds 1 arcsec from {_seconds(s['held_from'])} to {_seconds(s['held_until'])} s"
+                if math.isfinite(s["held_from"].mean) else "holds 1 arcsec in none of its 50 s windows")
+        text += (f". The run from ψ = 0 ({len(result['runs'][REALISTIC_ARM_CASE])} seeds, `--set "
+                 f"vehicle.attach_arm={realistic['arm']:g}`) reaches the travel at {_seconds(s['saturated_at'])} s "
+                 f"with {_cell(s['true_rms_to_travel'])} arcsec rms from 20 s to there, and {held}")
+    return text + (f"; the schedule's 1/cos ψ differs from 1 by at most "
+                   f"{1 / math.cos(math.radians(max(abs(low), high))) - 1:.1%} there.")
 
 
 def _power(value: float) -> str:
     """``2.6×10⁻⁶``: a small ratio in the report's notation."""
     mantissa, exponent = f"{value:.1e}".split("e")
     return f"{mantissa}×10" + str(int(exponent)).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+
+
+def _sentences(stats, key: str, sentences) -> str:
+    """``sentences(stats[key])``: the text of a case, or none when it did not run."""
+    return sentences(stats[key]) if key in stats else ""
+
+
+def _where(point) -> str:
+    """``ψ = 67.0°, t = 999 s``: where on the window an analysis point (``angle_deg``, ``time``) lies."""
+    return f"ψ = {point['angle_deg']:.1f}°, t = {point['time']:.0f} s"
 
 
 def _seconds(statistic: Optional[Summary]) -> str:
@@ -146,25 +177,32 @@ def report_lines(result, figure_path=None) -> List[str]:
              ""]
     lines += [f"**From 80 arcsec with a 0.6 mm mass-center offset**, {seeds} sensor-noise seeds (mean ± spread; both "
               "systems draw the same noise sequences). True attitude = the plant's, against its reference; q̄ = the "
-              "controller's prediction (the paper's measure). The 1 arcsec window: from 20 s until the first 50 s "
-              "window whose true attitude rms passes 1 arcsec. Attach point and tension over that window.", "",
-              "| case | true attitude rms 20-500 s | q̄ rms 20-500 s | m rms 200-500 s | 1 arcsec window ends [s] | "
-              "true attitude rms over the window | attach point mean, travel [mm] | tension (max-min)/mean |",
-              "|---|---|---|---|---|---|---|---|"]
+              "controller's prediction (the paper's measure). Two 1 arcsec windows, of 50 s windows of the true "
+              "attitude from 20 s: 'from 20 s' ends where the first window passes 1 arcsec rms; the 'longest hold' is "
+              "the longest run of windows below it (a start-up at reduced gain fails the first ones). Attach point "
+              "and tension over the longest hold.", "",
+              "| case | true attitude rms 20-500 s | q̄ rms 20-500 s | m rms 200-500 s | 1 arcsec from 20 s until [s] | "
+              "longest hold [s] | true attitude rms over it | attach point mean, travel [mm] | tension (max-min)/mean |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for key, case in result["cases"].items():
+        if key == REALISTIC_ARM_CASE:  # a run shorter than 500 s: the text gives it
+            continue
         s = stats[key]
-        if key in ACQUIRED:  # the start-up at reduced gain fails the first windows: the longest hold instead
-            until = f"held {_seconds(s['held_from'])} to {_seconds(s['held_until'])}"
-        elif all(run["censored"] for run in runs[key]):
-            until = f"not within the {s['feasible_until'].mean:.0f} s run"
-        elif not s["feasible_until"].mean > TRANSIENT:
-            until = "never"
+        failed = sum(not run["feasible_until"] > TRANSIENT for run in runs[key])
+        if all(run["censored"] for run in runs[key]):
+            until = f"the run's end, {s['feasible_until'].mean:.0f}"
+        elif 0 < failed < len(runs[key]):  # the first window passes for some seeds only: each kind apart
+            later = summary([run["feasible_until"] for run in runs[key] if run["feasible_until"] > TRANSIENT])
+            until = f"{TRANSIENT:g} for {failed} of {len(runs[key])} seeds, else {_seconds(later)}"
         else:
             until = _seconds(s["feasible_until"])
-        held = "_held" if key in ACQUIRED else ""
+        hold = (f"{_seconds(s['held_from'])} to {_seconds(s['held_until'])}" if math.isfinite(s["held_from"].mean)
+                else "none")
+        attach = (f"{s['attach_mean'].mean:.3f}, {_cell(s['attach_span'])}" if math.isfinite(s["attach_mean"].mean)
+                  else "-")
         lines.append(f"| {case.label} | {_cell(s['true_rms_20_500'])} | {_cell(s['qbar_rms_20_500'])} | "
-                     f"{_cell(s['m_rms_200_500'])} | {until} | {_cell(s['true_rms_feasible' if not held else 'true_rms_held'])} | "
-                     f"{s['attach_mean'].mean:.3f}, {_cell(s['attach_span'])} | {_cell(s['tension_variation' + held], 2)} |")
+                     f"{_cell(s['m_rms_200_500'])} | {until} | {hold} | {_cell(s['true_rms_held'])} | {attach} | "
+                     f"{_cell(s['tension_variation'], 2)} |")
     lines.append("")
     local, lab = stats["local_vertical"], stats["lab"]
     lines += ["**Against the paper's claim.** Local-vertical pointing in orbit holds the true attitude to "
@@ -183,38 +221,31 @@ def report_lines(result, figure_path=None) -> List[str]:
             "cos ψ. The design's own loop (the runtime controller on its design model at gain cos ψ, an instant "
             "table, the 0.75 arcsec noise) predicts "
             f"{analysis['nominal']['true_rms']:.2f} arcsec at the start, keeps the true attitude rms below 1 arcsec "
-            f"down to cos ψ = {requirement['gain']:.3f} (ψ = {requirement['angle_deg']:.1f}°, t = "
-            f"{requirement['time']:.0f} s) and is stable down to cos ψ = {stability['gain']:.3f} (ψ = "
-            f"{stability['angle_deg']:.1f}°, t = {stability['time']:.0f} s).")
-    if "inertial" in stats:
-        s = stats["inertial"]
-        text += (f" Through the master the 1 arcsec window ends at {_seconds(s['feasible_until'])} s (50 s windows; "
-                 f"ψ = {s['line_of_action_at_end'].mean:.0f}°): about {s['feasible_until'].mean / 60:.0f} minutes "
-                 f"of the {numbers['period_min']:.0f}-minute orbit, with {_cell(s['true_rms_feasible'])} arcsec rms "
-                 "over it; then the attitude diverges, and the table is commanded beyond its travel at "
-                 f"{_seconds(s['saturated_at'])} s. The tension varies by "
-                 f"{100 * s['tension_variation'].mean:.0f} % peak to peak over the window (local vertical: "
-                 f"{100 * local['tension_variation'].mean:.3f} %): the table's moves now have a component sin ψ "
-                 "along the tether and ring the elastic mode (the tension's spectrum peaks at "
-                 f"{s['tension_peak_frequency'].mean:.3f} Hz); the torque hardly feels it, the lever r + c being "
-                 "held at zero.")
-        text += (" With the attach point on the mass center's line (a = 0, the laboratory's Fig. 2) the table's "
-                 "travel never limits: the zero-torque position stays at r = −c, moved by "
-                 f"{s['attach_mean'].mean - local['attach_mean'].mean:+.3f} mm by the gravity-gradient torque; the "
-                 f"{_cell(s['attach_span'])} mm of travel is the noise-driven motion, as in local-vertical pointing.")
+            f"down to cos ψ = {requirement['gain']:.3f} ({_where(requirement)}) and is stable down to cos ψ = "
+            f"{stability['gain']:.3f} ({_where(stability)}).")
+    text += _sentences(stats, "inertial", lambda s: (
+        f" Through the master the 1 arcsec window ends at {_seconds(s['feasible_until'])} s (50 s windows; "
+        f"ψ = {s['line_of_action_at_end'].mean:.0f}°): about {s['feasible_until'].mean / 60:.0f} minutes "
+        f"of the {numbers['period_min']:.0f}-minute orbit, with {_cell(s['true_rms_feasible'])} arcsec rms "
+        "over it; then the attitude diverges, and the table is commanded beyond its travel at "
+        f"{_seconds(s['saturated_at'])} s. The tension varies by "
+        f"{100 * s['tension_variation'].mean:.0f} % peak to peak over its longest hold (local vertical: "
+        f"{100 * local['tension_variation'].mean:.3f} %): the table's moves now have a component sin ψ "
+        "along the tether and ring the elastic mode (the tension's spectrum peaks at "
+        f"{s['tension_peak_frequency'].mean:.3f} Hz); the torque hardly feels it, the lever r + c being "
+        "held at zero. With the attach point on the mass center's line (a = 0, the laboratory's Fig. 2) the "
+        "table's travel never limits: the zero-torque position stays at r = −c, moved by "
+        f"{s['attach_mean'].mean - local['attach_mean'].mean:+.3f} mm by the gravity-gradient torque; the "
+        f"{_cell(s['attach_span'])} mm of travel is the noise-driven motion, as in local-vertical pointing."))
     text += (f" An attach arm a toward the station needs r = −c − a tan ψ, which leaves the ±"
-             f"{travel['travel_limit'] * 1e3:.1f} mm travel at ψ = {travel['angle_deg']:.1f}°, t = "
-             f"{travel['time']:.0f} s, for a = {travel['arm'] * 1e3:g} mm")
-    if "inertial_arm" in stats:
-        s = stats["inertial_arm"]
-        text += (f"; the run with a = {travel['arm'] * 1e3:g} mm reaches the travel at {_seconds(s['saturated_at'])} "
+             f"{travel['travel_limit'] * 1e3:.1f} mm travel at {_where(travel)}, for a = {travel['arm'] * 1e3:g} mm"
+             + (_sentences(stats, "inertial_arm", lambda s: (
+                 f"; the run with a = {travel['arm'] * 1e3:g} mm reaches the travel at {_seconds(s['saturated_at'])} "
                  f"s, and never holds 1 arcsec ({_cell(s['true_rms_20_500'])} arcsec rms over 20-500 s): its "
                  f"zero-torque position is a ramp, −a·n/cos²ψ = {travel['arm'] * numbers['orbital_rate'] * 1e3:.3f} "
                  "mm/s at first, which the controller's integral action follows with a lag of (a n/cos²ψ)/K3 = "
-                 f"{travel['ramp_lag']:.1f} arcsec at first, growing as 1/cos²ψ. Inertial pointing needs a ≈ 0 (below about "
-                 f"{travel['arm'] / travel['ramp_lag'] * 1e3:.0f} mm for a 1 arcsec lag).")
-    else:
-        text += "."
+                 f"{travel['ramp_lag']:.1f} arcsec at first, growing as 1/cos²ψ. Inertial pointing needs a ≈ 0 "
+                 f"(below about {travel['arm'] / travel['ramp_lag'] * 1e3:.0f} mm for a 1 arcsec lag)")) + "."))
     lines += [text, ""] + _acquisition(result)
     if "inertial_turntable" in stats:
         s = stats["inertial_turntable"]
@@ -226,7 +257,7 @@ def report_lines(result, figure_path=None) -> List[str]:
                   "a = 0, and a torque T a sin δ otherwise. Without one, a mission gets about "
                   f"{requirement['time'] / 60:.0f} minutes per target, and must then slew the subsatellite or "
                   "re-point the reference.", ""]
-    lines += _tether_lines(result)
+    lines += _tether_lines(result) + _margins(result)
     if figure_path is not None:
         lines += [f"![KITE in orbit]({Path(figure_path).name})", ""]
     lines += ["Left out, each with an estimate of its size in `plant_fmu/README.md`: out-of-plane libration and the "
@@ -238,106 +269,95 @@ def report_lines(result, figure_path=None) -> List[str]:
 
 
 def _tether_lines(result) -> List[str]:
-    """The tether's damping over its range and the lumped line, seed 1 (the default line: CASES' seed 1)."""
-    from .kite import LUMPED_SEGMENTS, TETHER_CASES
-
-    tether = result.get("tether", {})
-    rows: dict = {}
-    for key, case in TETHER_CASES.items():  # in the order of the loss factor, then the lumped line
-        if key in tether:
-            rows.setdefault(case.label, {})[case.parameter_set] = tether[key]
-    rows = {label: row for label, row in rows.items() if len(row) == 2}
+    """The tether's damping over its range and the lumped lines, each beside the default line seed by seed."""
+    tether, seeds = result.get("tether", {}), result["seeds"]
+    base = {mode: dict(zip(seeds, result["runs"].get(mode, []))) for mode in ("local_vertical", "inertial")}
+    rows = {}
+    for line in tether_lines():
+        found = {mode: tether.get(f"tether/{line.label}/{mode}", []) for mode in base}
+        if all(found.values()) and all(len(found[mode]) <= len(base[mode]) for mode in base):
+            rows[line.label] = found
     if not rows:
         return []
-    table = ["| line | local vertical: true rms 20-500 s | inertial: window ends [s] | true rms over it | "
-             "tension (max-min)/mean |", "|---|---|---|---|---|"]
-    for label, row in rows.items():
+    first = max(len(row["inertial"]) for row in rows.values())
+    default = {mode: [base[mode][seed] for seed in seeds[:first]] for mode in base}
+
+    def cell(runs, mode, metric, digits):
+        """The mean over the line's seeds and the range of its change from the default line, seed by seed."""
+        values = [run[metric] for run in runs]
+        changes = [run[metric] - base[mode][seed][metric] for seed, run in zip(seeds, runs)]
+        text = f"{np.mean(values):.{digits}f}"
+        if runs is default[mode]:
+            return text
+        low, high = (f"{value:+.{digits}f}" for value in (min(changes), max(changes)))
+        return text + (f" ({low})" if low == high else f" ({low} to {high})")
+
+    table = ["| line (seeds) | local vertical: true rms 20-500 s (change) | inertial: longest hold ends [s] (change) | "
+             "true rms over the hold | tension (max-min)/mean over the hold |", "|---|---|---|---|---|"]
+    changes = {"rms": [], "end": []}
+    for label, row in [(f"loss factor {TETHER_LOSS_FACTOR:g}, the default", default), *rows.items()]:
         local, inertial = row["local_vertical"], row["inertial"]
-        ends = ("> " if inertial["censored"] else "") + f"{inertial['feasible_until']:.0f}"
-        table.append(f"| {label} | {local['true_rms_20_500']:.3f} | {ends} | "
-                     f"{inertial['true_rms_feasible']:.3f} | {inertial['tension_variation']:.3f} |")
-    values = list(rows.values())
-
-    def spread(mode, metric):
-        return max(r[mode][metric] for r in values) - min(r[mode][metric] for r in values)
-
-    rms, window = spread("local_vertical", "true_rms_20_500"), spread("inertial", "feasible_until")
-    damped = [row["inertial"]["tension_variation"] for label, row in rows.items() if label.startswith("loss")]
-    found = result["statistics"].get("inertial", {}).get("feasible_until")
-    seeds = found.spread if found is not None else math.nan  # the window's spread over the seeds
-    verdict = ("neither changes what holds 1 arcsec" if rms < 0.05 and window <= 2 * seeds
+        table.append(f"| {label} ({_seed_range(seeds[:len(inertial)])}) | {cell(local, 'local_vertical', 'true_rms_20_500', 3)} | "
+                     f"{cell(inertial, 'inertial', 'held_until', 0)} | {cell(inertial, 'inertial', 'true_rms_held', 3)} | "
+                     f"{cell(inertial, 'inertial', 'tension_variation', 3)} |")
+        if row is not default:
+            changes["rms"] += [abs(r["true_rms_20_500"] - base["local_vertical"][s]["true_rms_20_500"])
+                               for s, r in zip(seeds, local)]
+            changes["end"] += [r["held_until"] - base["inertial"][s]["held_until"] for s, r in zip(seeds, inertial)]
+    spread = result["statistics"].get("inertial", {}).get("held_until")
+    spread = spread.spread if spread is not None else math.nan  # the hold's spread over the seeds
+    rms, end = max(changes["rms"]), max(changes["end"], key=abs)
+    verdict = ("neither changes what holds 1 arcsec" if rms < 0.05 and abs(end) <= 2 * spread
                else "the 1 arcsec result may depend on them")
-    runs = sum(bool(c.settings) for c in TETHER_CASES.values())
-    return [f"**The tether's damping and mass.** The loss factor over its range (`--set vehicle.tether_damping=B`, "
-            f"B = η√(k m)) and a lumped line (`--set vehicle.tether_segments={LUMPED_SEGMENTS}`), seed "
-            f"{result['seeds'][0]}: the local-vertical rms moves by {rms:.3f} arcsec and the inertial window's end by "
-            f"{window:.0f} s (its {found.count if found else 0} seeds spread by {seeds:.0f} s), while the damping takes the tension's ringing "
-            f"from {damped[0]:.3f} to {damped[-1]:.3f}: {verdict}. With a = 0 the lever r + c is held at zero, so "
-            "the ringing and the string modes (from 7.7 mHz) reach the attitude only at second order. "
-            f"({runs} runs, {result.get('tether_seconds', math.nan):.0f} s of worker time.)", ""] + table + [""]
-    return lines
+    lumped = [label.split("= ")[1] for label in rows if label.startswith("lumped")]
+    seconds = result.get("seconds", {}).get("tether", math.nan)
+    return [f"**The tether's damping and mass.** The loss factor η (`--set vehicle.tether_damping=B`, B = η√(k m)) and "
+            f"lumped lines of N = {', '.join(lumped)} segments (`--set vehicle.tether_segments=N`), each beside the "
+            f"default line on the same seeds (the same noise): the local-vertical rms changes by at most {rms:.3f} "
+            f"arcsec and the inertial hold's end by at most {end:+.0f} s (the default line's {len(seeds)} seeds spread "
+            f"by {spread:.0f} s): {verdict}. With a = 0 the lever r + c is held at zero, so the tension's ringing and "
+            "the string modes (from 7.7 mHz) reach the attitude only at second order. The damping is Kelvin-Voigt "
+            "along the line (the stretch rate of each segment): it damps the 0.112 Hz elastic mode, not the lumped "
+            "line's transverse string modes, which ring undamped. Its loss factor is generic, not measured: "
+            f"{TETHER_LOSS_FACTOR:g} is a central value for oriented UHMWPE and aramid fibres (tan δ 0.01-0.05 near "
+            "1 Hz) with a braid's friction up to 0.1, and no measurement of this line at 0.1 Hz is known; hence the "
+            f"range {TETHER_LOSS_FACTOR_RANGE[0]:g}-{TETHER_LOSS_FACTOR_RANGE[1]:g} here, with 0 beside it. "
+            f"({sum(len(r) for row in rows.values() for r in row.values())} runs, {seconds:.0f} s of worker time.)",
+            ""] + table + [""]
 
 
-def figure(result, path) -> Path:
-    """Four panels: attitude, the window rms against time, attach point, the design's loop at gain cos(psi)."""
-    from .plots import _save, plt
+def _seed_range(seeds) -> str:
+    """``seeds 1-3``, or ``seed 1``."""
+    return f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
 
-    data = result["data"]
-    n = result["numbers"]["orbital_rate"]
-    analysis = result["analysis"]
-    colours = {"lab": "black", "local_vertical": "tab:blue", "inertial": "tab:red", "inertial_arm": "tab:orange",
-               "inertial_turntable": "tab:green"}
-    fig, axes = plt.subplots(2, 2, figsize=(13, 9.5), constrained_layout=True)
-    (a, b), (c, d) = axes
-    order = [key for key in ("inertial_arm", "inertial", "inertial_turntable", "local_vertical", "lab")
-             if key in data]
-    for key in order:
-        run = data[key]
-        style = {"ls": "--", "lw": 0.6} if key == "lab" else {"lw": 0.7}
-        a.plot(run["time"], run["vehicle.attitude"] / ARCSEC, color=colours[key], label=result["cases"][key].label,
-               **style)
-        c.plot(run["time"], run["table.position"] * 1e3, color=colours[key], label=result["cases"][key].label,
-               **style)
-    a.set(xlabel="time [s]", ylabel="true attitude [arcsec]", ylim=(-4, 4), xlim=(0, 1500),
-          title="a) attitude from 80 arcsec, zoomed to ±4 arcsec\n(seed 1; the same noise: the curves overlap)")
-    c.set_yscale("symlog", linthresh=1.0)
-    ticks = [-50, -10, -1, 0, 1, 10, 50]
-    c.set_yticks(ticks)
-    c.set_yticklabels([f"{t:g}" for t in ticks])
-    c.set(xlabel="time [s]", ylabel="attach point [mm]", ylim=(-60, 60), xlim=(0, 1500),
-          title="c) attach point (seed 1)\nsymmetric log scale, linear within ±1 mm")
-    for key, case in result["cases"].items():
-        if key not in colours:  # the cases acquired at -psi_limit: ψ is not n t for them (the text has them)
-            continue
-        windows = np.array([[w[0], w[1]] for w in result["runs"][key][0]["windows"]])
-        if len(windows):
-            b.semilogy(windows[:, 0] + WINDOW / 2, windows[:, 1], "o-", ms=3, lw=0.8, color=colours[key],
-                       label=case.label)
-    b.axhline(REQUIREMENT, color="grey", ls="--", lw=0.8)
-    b.set(xlabel="time [s]", ylabel=f"true attitude rms per {WINDOW:g} s [arcsec]", ylim=(0.1, 100),
-          xlim=(0, 1500))
-    b.set_title("b) the 1 arcsec window (seed 1)", pad=28)
-    top = b.secondary_xaxis("top", functions=(lambda t: np.degrees(n * t), lambda deg: np.radians(deg) / n))
-    top.set_xlabel("inertial pointing: line of action across the table, ψ = n t [deg]")
-    angles = np.degrees(np.arccos(analysis["gains"]))
-    finite = np.isfinite(analysis["true_rms"])
-    d.semilogy(angles[finite], analysis["true_rms"][finite], "-", color="tab:red",
-               label="design loop at gain cos ψ: true attitude rms")
-    d.semilogy(angles[finite], analysis["qbar_rms"][finite], ":", color="tab:red", label="design loop: q_bar rms")
-    if "inertial" in result["runs"]:
-        for run in result["runs"]["inertial"]:
-            windows = np.array([[w[0], w[1]] for w in run["windows"]])
-            d.semilogy(np.degrees(n * (windows[:, 0] + WINDOW / 2)), windows[:, 1], ".", ms=3, color="grey")
-        d.semilogy([], [], ".", color="grey", label="co-simulation, inertial pointing: 50 s windows, every seed")
-    d.axhline(REQUIREMENT, color="grey", ls="--", lw=0.8)
-    d.axvline(analysis["stability"]["angle_deg"], color="tab:purple", ls=":", lw=0.8,
-              label=f"the design loop's stability limit, ψ = {analysis['stability']['angle_deg']:.0f}°")
-    d.set(xlabel="ψ [deg] (loop gain cos ψ)", ylabel="attitude rms [arcsec]", ylim=(0.1, 100), xlim=(0, 90),
-          title="d) why: the moment arm falls as cos ψ")
-    for axis in (a, b, c, d):
-        axis.grid(True, alpha=0.3)
-    a.legend(fontsize=7, loc="upper right")
-    b.legend(fontsize=7, loc="upper left")
-    d.legend(fontsize=7, loc="upper left")
-    fig.suptitle("KITE in orbit: the laboratory's table, sensor and controller FMUs, 2 km below a 250 km orbit")
-    return _save(fig, path)
+
+def _margins(result) -> List[str]:
+    """The settling test's margins over the margin campaign's seeds (:func:`kite_metrics.margins`), and the window
+    test's over the main case's."""
+    found = result.get("margins", {})
+    if set(found) != {"local_vertical", "inertial"}:
+        return []
+    local, inertial = found["local_vertical"], found["inertial"]
+
+    def pair(values):
+        return f"median {values[0]:.2f}, worst {values[1]:.2f}"
+
+    def probability(margin):
+        passed, runs, p, low, high = margin["first_passes"]
+        return f"{p:.2f} ({passed} of {runs}; 95 % Wilson interval {low:.2f}-{high:.2f})"
+
+    text = (f"**The requirement tests' margins.** What `tests/test_kite_system.py` asserts for one seed, over "
+            f"{local['runs']} seeds of its {local['settle_stop']:g} s runs (the first {len(result['seeds'])}: the runs "
+            f"above), local-vertical and inertial pointing: the true rms over the 50 s windows, "
+            f"{pair(local['settle_rms'])} and {pair(inertial['settle_rms'])} arcsec; the first window (the "
+            f"start-up's tail) {pair(local['first_window'])} and {pair(inertial['first_window'])}, below 1 arcsec "
+            f"with probability {probability(local)} and {probability(inertial)}, hence tests on the later windows, "
+            f"whose worst is {local['later_windows'][1]:.2f} and {inertial['later_windows'][1]:.2f}.")
+    runs = result["runs"].get("inertial", [])
+    if runs:  # the window test: its 1200 s runs cost 4 times as much, so the main case's seeds only
+        ends = [run["held_until"] - result["analysis"]["requirement"]["time"] for run in runs]
+        text += (f" The window test, on the {len(runs)} seeds of inertial pointing above: the longest hold ends "
+                 f"{min(ends):+.0f} to {max(ends):+.0f} s from the design loop's "
+                 f"{result['analysis']['requirement']['time']:.0f} s, with at most "
+                 f"{max(run['true_rms_held'] for run in runs):.2f} arcsec rms over it.")
+    return [text + f" ({result.get('seconds', {}).get('margins', math.nan):.0f} s of worker time.)", ""]

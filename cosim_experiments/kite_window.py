@@ -144,7 +144,8 @@ def window_analysis(parameters: orbital_parameters.OrbitalSubsatelliteParameters
                                 "gain": limit} for name, limit in (("requirement", requirement_gain),
                                                                    ("stability", unstable_gain))},
             "realistic_travel": {"arm": REALISTIC_ARM, "angles_deg": tuple(
-                math.degrees(angle) for angle in travel_angles(REALISTIC_ARM, parameters.cm_offset, travel_limit))}}
+                math.degrees(angle) for angle in travel_angles(REALISTIC_ARM, parameters.cm_offset, travel_limit)),
+                "ramp_lag": REALISTIC_ARM * n / runtime.gains.K[2] / ARCSEC}}
 
 
 def travel_angles(arm: float, cm_offset: float, travel_limit: float) -> Tuple[float, float]:

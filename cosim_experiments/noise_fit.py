@@ -13,23 +13,22 @@ sample) that fits both numbers together, by minimising
 over :data:`BRACKET` (Brent's bounded method, :func:`scipy.optimize.minimize_scalar`),
 with :math:`\\bar q(\\sigma)` (rms over 20-500 s) and :math:`m(\\sigma)` (rms over
 200-500 s) the means over the campaign's seeds of the Fig. 9 case run
-through the co-simulation master at noise :math:`\\sigma`.  Each seed draws
-the same standard normal sequence at every :math:`\\sigma` (the sensor
-scales one sequence), so :math:`J` is a smooth function of :math:`\\sigma`.
-The co-simulation, not the design's own loop, because the design loop's
-plant is the lag of the design model, which gives more q_bar than the
-modelled stepper (F2 of the report says how much).
-
-:func:`scaled_rms` carries a row's rms from the stated noise to another: a
-linear loop's noise share is proportional to the noise and adds in
-quadrature to the noise-free part; the fit's own co-simulated point checks
-it on Fig. 9.
+through the co-simulation master, carried from the stated noise to
+:math:`\\sigma` by :func:`scaled_rms`: a linear loop's noise share is
+proportional to the noise and adds in quadrature to the noise-free part
+(each seed draws the same standard normal sequence at every
+:math:`\\sigma`, the sensor scales one sequence).  The co-simulation at the
+minimiser, over the same seeds, checks the carrying; the same carrying takes
+every row of Table 1 and Fig. 11 to the fitted noise.  The co-simulation, not
+the design's own loop, because the design loop's plant is the lag of the
+design model, which gives more q_bar than the modelled stepper (F2 of the
+report says how much).
 """
 from __future__ import annotations
 
 import math
 import warnings
-from typing import Callable, Dict, List, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from scipy import optimize
@@ -93,31 +92,39 @@ def fit_noise(ssp_path: str, seeds: Sequence[int], parameter_set: str = "fine_po
               stop_time: float = 500.0) -> Dict[str, object]:
     """The noise [rad] that minimises :func:`misfit` of ``parameter_set``'s co-simulation over ``seeds``.
 
-    Returns ``noise`` (the minimiser, :func:`minimise_misfit`), ``values`` (the
-    seed means of q_bar, m, the true attitude, the prediction error and the
-    noise at it [arcsec]), ``misfit``, ``evaluations``, ``bracket`` [arcsec]
-    and ``seeds``.
+    ``parameter_set`` runs over ``seeds`` at its own noise :math:`\\sigma_0` and once without noise; between
+    them :func:`scaled_rms` gives q_bar and m at every :math:`\\sigma` (a linear loop's noise share scales with
+    the noise), and :func:`minimise_misfit` minimises their misfit; the co-simulation over the same seeds at the
+    minimiser checks it.  Returns ``noise`` (the minimiser), ``values`` (the check's seed means of q_bar, m, the
+    true attitude, the prediction error and the noise [arcsec]), ``misfit`` (of ``values``), ``scaled`` (q_bar
+    and m at ``noise`` by the scaling), ``evaluations``, ``bracket`` [arcsec], ``seeds`` and ``runs`` (the
+    co-simulations it took).
     """
     session = shared_session(ssp_path)
-    cache: Dict[float, Dict[str, float]] = {}
+
+    def means(noise: Optional[float], chosen: Sequence[int]) -> Tuple[Dict[str, float], float]:
+        runs, stated = [], math.nan
+        for seed in chosen:
+            parameters = {"sensor.seed": seed, **({} if noise is None else {"sensor.noise_rms": noise})}
+            result = session.simulate(parameter_set=parameter_set, stop_time=stop_time, parameters=parameters)
+            stated = float(result.parameters["sensor.noise_rms"])
+            period = float(result.parameters.get("controller.sample_period", 0.5))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", pointing.ShortRunWarning)
+                runs.append(_metrics(result.data, period))
+        return {name: float(np.mean([run[name] for run in runs])) for name in _RECORDED}, stated
+
+    nominal, stated = means(None, seeds)
+    quiet, _ = means(0.0, seeds[:1])
 
     def values_at(noise: float) -> Dict[str, float]:
-        if noise not in cache:
-            runs = []
-            for seed in seeds:
-                result = session.simulate(parameter_set=parameter_set, stop_time=stop_time,
-                                          parameters={"sensor.noise_rms": noise, "sensor.seed": seed})
-                period = float(result.parameters.get("controller.sample_period", 0.5))
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", pointing.ShortRunWarning)
-                    runs.append(_metrics(result.data, period))
-            cache[noise] = {name: float(np.mean([run[name] for run in runs])) for name in _RECORDED}
-        return cache[noise]
+        return {name: scaled_rms(nominal[name], quiet[name], noise / stated) for name in TARGETS}
 
     noise, evaluations = minimise_misfit(values_at)
-    values = values_at(noise)
-    return {"noise": noise, "values": values, "misfit": misfit(values), "evaluations": evaluations,
-            "bracket": tuple(b / pointing.ARCSEC for b in BRACKET), "seeds": tuple(seeds)}
+    values, _ = means(noise, seeds)
+    return {"noise": noise, "values": values, "misfit": misfit(values), "scaled": values_at(noise),
+            "evaluations": evaluations, "bracket": tuple(b / pointing.ARCSEC for b in BRACKET), "seeds": tuple(seeds),
+            "runs": 2 * len(seeds) + 1}
 
 
 def scaled_rms(rms: float, noise_free_rms: float, ratio: float) -> float:

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Callable, Dict, List, Tuple
 
-from . import kite_report
+from . import kite_figure, kite_report
 from . import sections
 from .findings import findings_lines
 from .markdown import Context
@@ -68,7 +68,7 @@ def kite(context: Context) -> List[str]:
     result = context.campaign.kite
     if not result:
         return []
-    path = None if "skipped" in result else kite_report.figure(result, context.out / "kite_orbit.png")
+    path = None if "skipped" in result else kite_figure.figure(result, context.out / "kite_orbit.png")
     if path is not None:
         context.figures["kite"] = path
     return kite_report.report_lines(result, path)

@@ -17,7 +17,7 @@ from cosim import ssp
 from cosim.simulation import simulate
 import cosim_campaign as campaign
 from cosim_campaign.spec import Requirement
-from cosim_experiments import kite, kite_window
+from cosim_experiments import kite, kite_metrics, kite_window
 from fmu_runtime.units import ARCSEC
 from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters
 
@@ -146,7 +146,7 @@ def test_closed_loop_settles_in_both_pointing_modes_through_the_master(kite_ssp,
     assert not quiet["vehicle.slack"].any()
     noisy = simulate(kite_ssp, parameter_set=parameter_set, stop_time=300.0).data
     period = 0.5
-    metrics = kite.run_metrics(noisy, period, 300.0)
+    metrics = kite_metrics.run_metrics(noisy, period, 300.0)
     # margins from 64 seeds (issue 27, item 5): the true rms over 20-300 s lies in 0.54-0.72 arcsec in both modes;
     # the first 50 s window holds the start-up's tail (median 0.84, worst 1.02), every later one stays below 0.85
     assert 0.4 < metrics["true_rms_20_500"] < 1.0
@@ -170,12 +170,12 @@ def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predi
     analysis = kite_window.window_analysis(numbers["parameters"], numbers["design"], numbers["sensor_noise"], 0.0508)
     assert 60 < analysis["requirement"]["angle_deg"] < analysis["stability"]["angle_deg"] < 75
     data = simulate(kite_ssp, parameter_set="inertial", stop_time=1250.0).data
-    metrics = kite.run_metrics(data, 0.5, 1250.0)
+    metrics = kite_metrics.run_metrics(data, 0.5, 1250.0)
     assert not metrics["censored"]
     # margins from 64 seeds (issue 27, item 5): the longest hold ends at 920-1120 s against the predicted 999 s, with
     # 0.68 arcsec rms at most; the first window failed for 1 of 64 (the start-up's tail), hence the hold, not the end
     # of the first
-    assert -2 * kite.WINDOW <= metrics["held_until"] - analysis["requirement"]["time"] <= 3 * kite.WINDOW
+    assert -2 * kite_metrics.WINDOW <= metrics["held_until"] - analysis["requirement"]["time"] <= 3 * kite_metrics.WINDOW
     assert metrics["true_rms_held"] < 0.8
 
 
@@ -208,11 +208,14 @@ def test_cosim_reproduce_writes_the_kite_section_its_figure_and_its_rows(ssp_pat
     paths = report.write_report(result, tmp_path)
     text = paths["report"].read_text()
     assert "## 8. KITE in orbit" in text and "byte for byte" in text and paths["kite"].name in text
-    assert "**The tether's damping and mass.**" in text and "| lumped, N = 4 |" in text
-    assert set(result.kite["tether"]) == set(kite.TETHER_CASES)  # every line in both modes, the default's seed 1
+    assert "**The tether's damping and mass.**" in text and "| lumped, N = 4 (seeds 1-2) |" in text
+    assert "| lumped, N = 8 (seed 1) |" in text and "| lumped, N = 2 (seed 1) |" in text and "**The requirement tests' margins.**" in text
+    assert set(result.kite["tether"]) == set(kite.tether_cases())  # every line in both modes
+    assert {mode: margin["runs"] for mode, margin in result.kite["margins"].items()} == {
+        "local_vertical": kite.MARGIN_SEEDS, "inertial": kite.MARGIN_SEEDS}
     assert paths["kite"].stat().st_size > 10_000
     rows = [r for r in json.loads(paths["json"].read_text()) if r["experiment"].startswith("KITE in orbit")]
-    claims = {r["experiment"]: r for r in rows if r["paper"] == kite.FLIGHT_CLAIM}
+    claims = {r["experiment"]: r for r in rows if r["paper"] == kite_metrics.FLIGHT_CLAIM}
     assert claims["KITE in orbit: orbit, local-vertical pointing"]["simulated_mean"] < 1.0
     assert claims["KITE in orbit: orbit, inertial pointing"]["simulated_mean"] < 1.0
     assert claims[f"KITE in orbit: {kite.CASES['inertial_arm'].label}"]["simulated_mean"] > 1.0

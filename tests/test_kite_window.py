@@ -5,7 +5,8 @@ import pytest
 
 from controller_fmu.controller import PointingController
 from controller_fmu.design import ControllerDesign
-from cosim_experiments import kite
+from cosim_experiments import kite, kite_metrics
+from fmu_runtime.units import ARCSEC
 from plant_fmu.orbital_parameters import OrbitalSubsatelliteParameters
 
 
@@ -139,6 +140,90 @@ def test_with_a_damped_tether_the_schedule_holds_to_the_angle_the_design_loop_pr
     metrics = kite.run_case(str(kite_ssp), "damped", damped, 1, False)[2]
     n = numbers["orbital_rate"]
     predicted = math.radians(analysis["requirement"]["angle_deg"] + analysis["schedule"]["requirement"]["angle_deg"]) / n
-    assert metrics["held_from"] <= 3 * kite.WINDOW  # acquired at -psi_limit, held from the start
-    assert abs(metrics["held_until"] - predicted) <= 2 * kite.WINDOW  # seed 1: 2320 s against 2325 s
+    assert metrics["held_from"] <= 3 * kite_metrics.WINDOW  # acquired at -psi_limit, held from the start
+    assert abs(metrics["held_until"] - predicted) <= 2 * kite_metrics.WINDOW  # seed 1: 2320 s against 2325 s
     assert metrics["true_rms_held"] < 0.8
+
+
+def _record(attitude_of_time, stop=600.0, saturate_at=math.inf):
+    """A run's columns as run_metrics reads them: the true attitude [arcsec] as a function of time, 0.05 s steps."""
+    import numpy as np
+
+    time = np.arange(0.0, stop + 1e-9, 0.05)
+    names = ("time", "vehicle.attitude", "controller.attitude_prior", "controller.innovation", "controller.command",
+             "table.position",
+             "table.saturated", "vehicle.tension", "vehicle.line_of_action_angle")
+    data = np.zeros(len(time), dtype=[(name, np.float64) for name in names])
+    data["time"] = time
+    data["vehicle.attitude"] = [attitude_of_time(t) * ARCSEC for t in time]
+    data["controller.attitude_prior"] = data["vehicle.attitude"]
+    data["table.position"] = 1e-3 * time / stop  # 0 to 1 mm over the run
+    data["table.saturated"] = time >= saturate_at
+    data["vehicle.tension"] = 0.4 + 0.01 * (time > 300.0)
+    data["vehicle.line_of_action_angle"] = 1e-3 * time
+    return data
+
+
+def test_the_two_windows_and_what_lies_over_the_longest_hold():
+    import numpy as np
+
+    # 2 arcsec until 70 s (the first window fails), 0.5 arcsec to 420 s, 3 arcsec after: windows from 20 s
+    data = _record(lambda t: 2.0 if t < 70.0 else 0.5 if t < 420.0 else 3.0, saturate_at=500.0)
+    metrics = kite_metrics.run_metrics(data, 0.5, 600.0)
+    assert metrics["feasible_until"] == 20.0 and not metrics["censored"]  # 1 arcsec from 20 s: none
+    assert (metrics["held_from"], metrics["held_until"]) == (70.0, 420.0)
+    assert metrics["true_rms_held"] == pytest.approx(0.5, rel=1e-12)
+    held = (data["time"] >= 70.0 - 1e-9) & (data["time"] < 420.0 - 1e-9)
+    assert metrics["attach_mean"] == pytest.approx(np.mean(data["table.position"][held]) * 1e3, rel=1e-12)
+    assert metrics["tension_variation"] == pytest.approx(0.01 / np.mean(data["vehicle.tension"][held]), rel=1e-12)
+    assert metrics["saturated_at"] == 500.0 and metrics["line_of_action_at_hold_end"] == pytest.approx(
+        math.degrees(0.42), rel=1e-9)
+    # from 20 s to the table's travel: the rms of both levels
+    samples = np.arange(20.0, 500.0, 0.5)
+    levels = np.where(samples < 70.0, 2.0, np.where(samples < 420.0, 0.5, 3.0))
+    assert metrics["true_rms_to_travel"] == pytest.approx(math.sqrt(np.mean(levels ** 2)), rel=1e-9)
+    never = kite_metrics.run_metrics(_record(lambda t: 2.0), 0.5, 600.0)
+    assert math.isnan(never["held_from"]) and math.isnan(never["attach_mean"]) and math.isnan(never["tension_variation"])
+
+
+def test_the_margins_are_medians_worsts_and_a_wilson_interval():
+    from cosim_campaign.summary import proportion_interval
+
+    def run(first, later):
+        return {"windows": [(20.0, first, 0.0), (70.0, later, 0.0), (120.0, later, 0.0), (170.0, 5.0, 0.0)]}
+
+    runs = [run(0.8, 0.6), run(0.9, 0.7), run(1.1, 0.65)]  # the last window ends after 200 s: not counted
+    margins = kite_metrics.margins(runs, 200.0)
+    assert margins["first_window"] == (0.9, 1.1) and margins["later_windows"] == (0.65, 0.7)
+    assert margins["settle_rms"][1] == pytest.approx(math.sqrt((1.1 ** 2 + 2 * 0.65 ** 2) / 3), rel=1e-12)
+    assert margins["first_passes"] == (2, 3, *proportion_interval(2, 3))
+
+
+def test_the_tether_campaign_sweeps_the_loss_factor_and_the_segments_and_runs_the_dearest_first():
+    cases = kite.tether_cases()
+    assert {case.label for case, _ in cases.values()} == {"loss factor 0", "loss factor 0.01", "loss factor 0.1",
+                                                          "lumped, N = 2", "lumped, N = 4", "lumped, N = 8"}
+    seeds = {case.label: count for case, count in cases.values()}
+    assert seeds["lumped, N = 8"] == seeds["lumped, N = 2"] == 1
+    assert seeds["lumped, N = 4"] == seeds["loss factor 0"] == kite.TETHER_SEEDS
+    p = OrbitalSubsatelliteParameters()
+    assert cases["tether/loss factor 0.1/inertial"][0].settings == (
+        f"vehicle.tether_damping={0.1 * math.sqrt(p.tether_stiffness * p.mass)!r}",)
+    order = sorted((case for case, _ in cases.values()), key=lambda c: -kite._cost(c))
+    assert order[0].label == "lumped, N = 8" and order[0].parameter_set == "inertial"
+
+
+def test_the_realistic_arm_window_is_the_travel_and_its_linear_lag_from_the_runtime_gains():
+    from cosim_experiments.kite_window import REALISTIC_ARM, window_analysis
+
+    p = OrbitalSubsatelliteParameters()
+    design = ControllerDesign(tension_over_inertia=p.tension_over_inertia)
+    analysis = window_analysis(p, design, 0.75 * ARCSEC, 50.8e-3)
+    lag = analysis["realistic_travel"]["ramp_lag"]
+    assert lag == pytest.approx(REALISTIC_ARM * p.orbital_rate / PointingController(design).gains.K[2] / ARCSEC,
+                                rel=1e-12)
+    assert lag == pytest.approx(10 * analysis["travel"]["ramp_lag"], rel=1e-12) and 80 < lag < 100
+    case = kite.acquisition_cases(analysis, p)[kite.REALISTIC_ARM_CASE]
+    end = math.radians(analysis["realistic_travel"]["angles_deg"][1]) / p.orbital_rate
+    assert case.settings == (f"vehicle.attach_arm={REALISTIC_ARM!r}",) and end + 150 <= case.stop_time < end + 200
+    assert (case.stop_time - kite_metrics.TRANSIENT) % kite_metrics.WINDOW == 0

@@ -73,5 +73,9 @@ def test_the_effective_noise_set_is_fine_pointing_with_only_the_noise_changed():
 def test_the_effective_noise_set_holds_the_fit_of_the_reports_seeds(ssp_path):
     fit = noise_fit.fit_noise(str(ssp_path), (1, 2, 3, 4, 5))
     held = ssp.read_ssv(build.SSP_DIR / "effective_noise.ssv")["sensor.noise_rms"].value
-    assert held / ARCSEC == pytest.approx(round(fit["noise"] / ARCSEC, 3), abs=1e-12)
+    assert abs(held - fit["noise"]) <= noise_fit.TOLERANCE  # the set's 0.537 arcsec: the fit, to its tolerance
     assert fit["misfit"] < 1e-2 and abs(fit["values"]["qbar_rms_20_500"] - 0.60) < 0.05
+    # the carrying from 0.75 arcsec and the noise-free run is the co-simulation at the fit, to 1e-3 arcsec
+    for metric in noise_fit.TARGETS:
+        assert fit["scaled"][metric] == pytest.approx(fit["values"][metric], abs=1e-3)
+    assert fit["runs"] == 11 and len(fit["evaluations"]) < 15

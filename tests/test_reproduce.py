@@ -17,7 +17,7 @@ from cosim_cli import main as cli
 from cosim_experiments import paper
 from cosim_experiments import findings, report
 from cosim_experiments import reproduce
-from cosim_experiments.cases import ACTUATOR_RAMPS, ACTUATOR_SPEEDS, FIG12_MOVES, Case, experiment_cases
+from cosim_experiments.cases import ACTUATOR_LAGS, ACTUATOR_RAMPS, ACTUATOR_SPEEDS, FIG12_MOVES, Case, experiment_cases
 from cosim_experiments.design_loop import design_loop, design_loop_gain, second_order_bandwidth
 from cosim_experiments.runs import lost_work, run_case, run_stepper, run_work
 from cosim_campaign import LocalBackend
@@ -52,7 +52,9 @@ def test_shared_rows_are_the_fine_pointing_run():
     assert cases["fig11/0.40/5"] == Case("no_cm_estimation")
     assert cases["table2_reset/0"] is cases["table2/0"]  # tau = 0 has no attach-point state: one design
     assert len(cases) == (1 + 4 + 7 + 6 + 6 + 16 + 2 + 7 + 16  # and each Table 1 and Fig. 11 row without noise
-                          + 2 * len(ACTUATOR_SPEEDS) * len(ACTUATOR_RAMPS))
+                          + 2 * len(ACTUATOR_SPEEDS) * len(ACTUATOR_RAMPS) + len(ACTUATOR_LAGS))
+    assert cases["table2_lag/0.4"] == Case("lag_model_table", ("controller.time_constant=0", "table.time_constant=0.4"),
+                                           noisy=False)  # the tau = 0 design on a linear lag as the table
     assert cases["noise_off/table1/0.5"] == cases["fig9/noise_off"]  # run once
 
 
