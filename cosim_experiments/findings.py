@@ -114,7 +114,7 @@ def _noise_floor(campaign) -> List[str]:
     # the fitted row apart: Fig. 9 is Table 1's R/Q = 0.5, the fit's target; the others check it
     fitted = NOMINAL_RATIO
     groups = {"≤ 0.05": [r for r in paper.TABLE1 if r <= 0.05],
-              "0.1": [r for r in paper.TABLE1 if 0.05 < r < fitted], "≥ 1": [r for r in paper.TABLE1 if r >= 1.0]}
+              "= 0.1": [r for r in paper.TABLE1 if 0.05 < r < fitted], "≥ 1": [r for r in paper.TABLE1 if r >= 1.0]}
     fast = groups["≥ 1"]
     m_fast = [rows[f"table1/{r:g}"]["m_rms_200_500"] for r in fast]
     check = max(abs(a - b) for a, b in carried["check"].values())

@@ -69,7 +69,7 @@ CASES: Dict[str, KiteCase] = {
     "lab": KiteCase("lab", "fine_pointing", (), COMPARISON_STOP, "laboratory: air-bearing vehicle, 2 arcmin table"),
     "local_vertical": KiteCase("kite", "local_vertical", (), 1500.0, "orbit, local-vertical pointing"),
     "inertial": KiteCase("kite", "inertial", (), 1500.0, "orbit, inertial pointing"),
-    "inertial_arm": KiteCase("kite", "inertial", (f"vehicle.attach_arm={ARM_CASE!r}",), 1000.0,
+    "inertial_arm": KiteCase("kite", "inertial", (f"vehicle.attach_arm={ARM_CASE!r}",), 750.0,
                              f"orbit, inertial pointing, attach arm a = {ARM_CASE * 1e3:g} mm"),
     "inertial_turntable": KiteCase("kite", "inertial_turntable", (), 1500.0,
                                    "orbit, inertial pointing on a turntable"),
@@ -112,11 +112,12 @@ def tether_cases() -> Dict[str, Tuple[KiteCase, int]]:
             for line in tether_lines() for mode, stop in TETHER_STOPS.items()}
 
 
-#: The settling test's margins (issue 27 item 5, tests/test_kite_system.py): its 300 s runs in both modes over this
-#: many seeds (the window's end, 1200 s runs at 4 times the cost, has the main case's seeds only).
+#: The settling test's margins (issue 27 item 5, tests/test_kite_system.py): its windows in both modes over this
+#: many seeds, in runs that end with its last whole window, 270 s (the window's end, in runs 4 times as long,
+#: has the main case's seeds only).
 MARGIN_SEEDS = 64
-MARGIN_CASES = {f"margins/{mode}": KiteCase("kite", mode, (), 300.0, mode.replace("_", "-") + " pointing")
-                for mode in ("local_vertical", "inertial")}
+MARGIN_CASES = {f"margins/{mode}": KiteCase("kite", mode, (), TRANSIENT + 5 * WINDOW,
+                                            mode.replace("_", "-") + " pointing") for mode in ("local_vertical", "inertial")}
 
 
 #: The cases of :func:`acquisition_cases`, without and with the schedule.

@@ -36,8 +36,9 @@ def comparison_rows(result) -> List[tuple]:
                             else ("true_rms_20_500", "true attitude rms 20-500 s"))
         rows.append((experiment, quantity, "arcsec", command, FLIGHT_CLAIM, _stat(result, key, metric),
                      claim + ("" if key != "inertial_arm" else "; an attach arm leaves a ramp the loop lags")))
-        rows.append((experiment, "q_bar rms 20-500 s", "arcsec", command, None, _stat(result, key, "qbar_rms_20_500"),
-                     "simulation only"))
+        if case.stop_time >= 500.0:  # the realistic arm's run ends before 500 s
+            rows.append((experiment, "q_bar rms 20-500 s", "arcsec", command, None,
+                         _stat(result, key, "qbar_rms_20_500"), "simulation only"))
         if window:
             rows.append((experiment, "1 arcsec from 20 s until (the first 50 s window above)", "s", command, None,
                          _stat(result, key, "feasible_until"), "simulation only"))
@@ -347,8 +348,8 @@ def _margins(result) -> List[str]:
         return f"{p:.2f} ({passed} of {runs}; 95 % Wilson interval {low:.2f}-{high:.2f})"
 
     text = (f"**The requirement tests' margins.** What `tests/test_kite_system.py` asserts for one seed, over "
-            f"{local['runs']} seeds of its {local['settle_stop']:g} s runs (the first {len(result['seeds'])}: the runs "
-            f"above), local-vertical and inertial pointing: the true rms over the 50 s windows, "
+            f"{local['runs']} seeds (the first {len(result['seeds'])}: the runs above), local-vertical and inertial "
+            f"pointing: the true rms over its 50 s windows to {local['settle_stop']:g} s, "
             f"{pair(local['settle_rms'])} and {pair(inertial['settle_rms'])} arcsec; the first window (the "
             f"start-up's tail) {pair(local['first_window'])} and {pair(inertial['first_window'])}, below 1 arcsec "
             f"with probability {probability(local)} and {probability(inertial)}, hence tests on the later windows, "

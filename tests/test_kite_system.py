@@ -147,10 +147,13 @@ def test_closed_loop_settles_in_both_pointing_modes_through_the_master(kite_ssp,
     noisy = simulate(kite_ssp, parameter_set=parameter_set, stop_time=300.0).data
     period = 0.5
     metrics = kite_metrics.run_metrics(noisy, period, 300.0)
-    # margins from 64 seeds (issue 27, item 5): the true rms over 20-300 s lies in 0.54-0.72 arcsec in both modes;
-    # the first 50 s window holds the start-up's tail (median 0.84, worst 1.02), every later one stays below 0.85
-    assert 0.4 < metrics["true_rms_20_500"] < 1.0
-    assert max(true_rms for _, true_rms, _ in metrics["windows"][1:]) < 1.0
+    # margins over 64 seeds, computed by reproduce (REPORT.md, KITE section, "The requirement tests' margins"): the
+    # true rms over the windows to 270 s, median 0.64-0.65, worst 0.73 arcsec in the two modes; the first window holds
+    # the start-up's tail (median 0.84, worst 1.02: it passes with probability 0.97 and 0.98), every later one stays
+    # below 0.84
+    windows = [true_rms for _, true_rms, _ in metrics["windows"]]
+    assert 0.4 < math.sqrt(np.mean(np.square(windows))) < 1.0
+    assert max(windows[1:]) < 1.0
 
 
 def test_a_constant_aerodynamic_torque_ten_times_the_estimate_is_absorbed_by_the_estimator(kite_ssp):
@@ -172,9 +175,9 @@ def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predi
     data = simulate(kite_ssp, parameter_set="inertial", stop_time=1250.0).data
     metrics = kite_metrics.run_metrics(data, 0.5, 1250.0)
     assert not metrics["censored"]
-    # margins from 64 seeds (issue 27, item 5): the longest hold ends at 920-1120 s against the predicted 999 s, with
-    # 0.68 arcsec rms at most; the first window failed for 1 of 64 (the start-up's tail), hence the hold, not the end
-    # of the first
+    # margins (REPORT.md, KITE section): on the report's 5 seeds the longest hold ends -79 to +71 s from the predicted
+    # 999 s, with 0.60 arcsec rms at most; the first window fails for 1-2 of 64 seeds (the start-up's tail), hence the
+    # hold, not the end of the first
     assert -2 * kite_metrics.WINDOW <= metrics["held_until"] - analysis["requirement"]["time"] <= 3 * kite_metrics.WINDOW
     assert metrics["true_rms_held"] < 0.8
 
@@ -222,7 +225,7 @@ def test_cosim_reproduce_writes_the_kite_section_its_figure_and_its_rows(ssp_pat
     stats = result.kite["statistics"]
     assert stats["local_vertical"]["true_rms_20_500"].mean == pytest.approx(stats["lab"]["true_rms_20_500"].mean,
                                                                            rel=0.05)
-    assert 900 < stats["inertial"]["held_until"].mean < 1150  # 920-1120 s over 64 seeds
+    assert 900 < stats["inertial"]["held_until"].mean < 1150  # 920-1070 s over the report's 5 seeds
     assert stats["inertial_arm"]["saturated_at"].mean == pytest.approx(
         result.kite["analysis"]["travel"]["time"], abs=5.0)
     assert all(a == b for a, b in result.kite["digests"].values())

@@ -227,3 +227,50 @@ def test_the_realistic_arm_window_is_the_travel_and_its_linear_lag_from_the_runt
     end = math.radians(analysis["realistic_travel"]["angles_deg"][1]) / p.orbital_rate
     assert case.settings == (f"vehicle.attach_arm={REALISTIC_ARM!r}",) and end + 150 <= case.stop_time < end + 200
     assert (case.stop_time - kite_metrics.TRANSIENT) % kite_metrics.WINDOW == 0
+
+
+def test_the_tether_table_gives_each_line_beside_the_default_seed_by_seed():
+    from cosim_experiments import kite_report
+    from cosim_experiments.kite import Summary
+
+    def run(rms, end, tension=0.03):
+        return {"true_rms_20_500": rms, "held_until": end, "true_rms_held": 0.57, "tension_variation": tension}
+
+    seeds = (1, 2, 3)
+    result = {"seeds": seeds, "runs": {"local_vertical": [run(0.62, 1500), run(0.63, 1500), run(0.64, 1500)],
+                                       "inertial": [run(0.61, 1020), run(0.61, 970), run(0.61, 1070)]},
+              "statistics": {"inertial": {"held_until": Summary(1020.0, 50.0, 3)}}, "tether": {},
+              "seconds": {"tether": 12.0}}
+    for case, count in kite.tether_cases().values():
+        shift = 50.0 if case.label == "loss factor 0" else 0.0  # the undamped line holds 50 s longer, every seed
+        result["tether"][f"tether/{case.label}/{case.parameter_set}"] = [
+            run(base["true_rms_20_500"] + 0.001, base["held_until"] + shift, 0.08 if shift else 0.04)
+            for base in result["runs"][case.parameter_set][:count]]
+    lines = kite_report._tether_lines(result)
+    text, table = lines[0], lines[2:-1]
+    assert "at most 0.001 arcsec and the inertial hold's end by at most +50 s" in text
+    assert "(the default line's 3 seeds spread by 50 s): neither changes what holds 1 arcsec" in text
+    assert "not the lumped line's transverse string modes" in text and "range 0.01-0.1" in text
+    assert table[2] == "| loss factor 0.03, the default (seeds 1-3) | 0.630 | 1020 | 0.570 | 0.030 |"
+    assert table[3] == ("| loss factor 0 (seeds 1-3) | 0.631 (+0.001) | 1070 (+50) | 0.570 (+0.000) | "
+                        "0.080 (+0.050) |")
+    assert table[-1].startswith("| lumped, N = 8 (seed 1) | 0.621 (+0.001) | 1020 (+0) |")
+    result["tether"]["tether/lumped, N = 8/inertial"] = [run(0.61, 1220)]  # 200 s later: the result depends on it
+    assert "the 1 arcsec result may depend on them" in kite_report._tether_lines(result)[0]
+
+
+def test_the_margins_paragraph_states_medians_worsts_and_the_probability_with_its_interval():
+    from cosim_experiments import kite_report
+
+    margin = {"runs": 64, "settle_stop": 300.0, "settle_rms": (0.66, 0.72), "first_window": (0.84, 1.02),
+              "later_windows": (0.6, 0.85), "first_passes": (63, 64, 63 / 64, 0.917, 0.997)}
+    result = {"margins": {"local_vertical": margin, "inertial": margin}, "seeds": (1, 2, 3, 4, 5),
+              "runs": {"inertial": [{"held_until": 1020.0, "true_rms_held": 0.6},
+                                    {"held_until": 920.0, "true_rms_held": 0.68}]},
+              "analysis": {"requirement": {"time": 999.0}}, "seconds": {"margins": 90.0}}
+    text = kite_report._margins(result)[0]
+    assert "over 64 seeds (the first 5: the runs above), local-vertical and inertial pointing: the true rms over its 50 s " \
+           "windows to 300 s, median 0.66, worst 0.72 and median 0.66, worst 0.72 arcsec" in text
+    assert "median 0.84, worst 1.02" in text and "0.98 (63 of 64; 95 % Wilson interval 0.92-1.00)" in text
+    assert "the longest hold ends -79 to +21 s from the design loop's 999 s, with at most 0.68 arcsec" in text
+    assert kite_report._margins({"margins": {}}) == []
