@@ -13,9 +13,10 @@ import numpy as np
 
 from . import paper
 from cosim_metrics.pointing import ARCSEC, PSD_SEGMENT, attitude_psd, controller_samples
-from .cases import (ACTUATOR_LAGS, ACTUATOR_RAMPS, ACTUATOR_SPEEDS, CM_ERRORS, FIG10_RATIO, NOMINAL_RATIO, NOMINAL_TIME_CONSTANT,
-                    REALISTIC_CM_OFFSET)
+from .cases import CM_ERRORS, FIG10_RATIO, NOMINAL_RATIO, REALISTIC_CM_OFFSET
+from .campaign_values import fixed, mean_of
 from .noise_fit import TARGETS, TOLERANCE, at_fitted_noise
+from .table2_finding import table2_lines
 
 __all__ = ['TITLES', 'reference', 'link', 'findings_lines']
 
@@ -43,21 +44,6 @@ def link(key: str) -> str:
     return f"[F{number}](#f{number})"
 
 
-#: what "holds" means for the actuator sweep: q_bar rms below twice this [arcsec]
-FLIGHT_RMS = 1.0
-#: a table that brings q_bar within this fraction of Table 2's tau = 0 row reproduces it
-CLOSE = 0.1
-
-
-def _v(campaign, key: str, metric: str) -> float:
-    found = campaign.statistics.get(key, {}).get(metric)
-    return found.mean if found else math.nan
-
-
-def _f(value: float, digits: int = 2) -> str:
-    return f"{value:.{digits}f}" if math.isfinite(value) else "-"
-
-
 def _transient(campaign) -> List[str]:
     design = campaign.design
     lines = ["The paper's peak time, overshoot and bandwidth (25 s, 5 %, 0.03 Hz) are what its printed dominant "
@@ -66,18 +52,18 @@ def _transient(campaign) -> List[str]:
              "| reading | peak time [s] | overshoot | settling (5 %) [s] | bandwidth [Hz] |", "|---|---|---|---|---|",
              "| paper, Fig. 9 text | 25 | 0.05 | 100 | 0.03 |"]
     for label, row in design["transient_readings"].items():
-        lines.append(f"| {label} | {_f(row['peak_time'], 1)} | {_f(row['overshoot'], 3)} | "
-                     f"{_f(row['settling_time'], 1)} | {_f(row['bandwidth'], 3)} |")
-    lines.append(f"| co-simulation, `fig9` ({len(campaign.seeds)} seeds) | {_f(_v(campaign, 'fig9', 'peak_time'), 1)} | "
-                 f"{_f(_v(campaign, 'fig9', 'overshoot'), 3)} | {_f(_v(campaign, 'fig9', 'settling_time'), 1)} | "
-                 f"{_f(_v(campaign, 'fig9', 'bandwidth'), 3)} |")
+        lines.append(f"| {label} | {fixed(row['peak_time'], 1)} | {fixed(row['overshoot'], 3)} | "
+                     f"{fixed(row['settling_time'], 1)} | {fixed(row['bandwidth'], 3)} |")
+    lines.append(f"| co-simulation, `fig9` ({len(campaign.seeds)} seeds) | {fixed(mean_of(campaign, 'fig9', 'peak_time'), 1)} | "
+                 f"{fixed(mean_of(campaign, 'fig9', 'overshoot'), 3)} | {fixed(mean_of(campaign, 'fig9', 'settling_time'), 1)} | "
+                 f"{fixed(mean_of(campaign, 'fig9', 'bandwidth'), 3)} |")
     nyquist = 1 / (2 * 2.0)
     slowest = max(row["settling_time"] for row in design["transient_readings"].values())
     lines += ["", "T = 2 s is not the experiment's sample period: only T = 0.5 s reproduces both the printed regulator "
               "and estimator roots (the design redone at 2 s has another pair, last row but one), and a PSD of "
               f"q_bar(n) sampled every 2 s ends at {nyquist:.2f} Hz, so Fig. 9d's spike at 0.30 Hz could not be in it "
               f"(it would alias to {2 * nyquist - 0.30:.2f} Hz). At T = 0.5 s the printed pair alone peaks at "
-              f"{_f(list(design['transient_readings'].values())[0]['peak_time'], 1)} s; the whole design loop (the "
+              f"{fixed(list(design['transient_readings'].values())[0]['peak_time'], 1)} s; the whole design loop (the "
               "slow root 0.89 and the estimator added) is slower, and the co-simulation follows it. The paper's "
               "'predicted' transient, which its experiment matched 'to within 10 %', reads as the printed roots "
               "converted with T = 2 s. The paper's 'in 100 s' is a bound ('reduced to a narrow band ... in "
@@ -89,12 +75,12 @@ def _transient(campaign) -> List[str]:
 
 def _noise_floor(campaign) -> List[str]:
     noise = campaign.design["noise"]
-    simulated = _v(campaign, "fig9", "qbar_rms_20_500")
-    tail = _v(campaign, "fig9/noise_off", "qbar_rms_20_500")  # the start-up's share, which no noise level removes
+    simulated = mean_of(campaign, "fig9", "qbar_rms_20_500")
+    tail = mean_of(campaign, "fig9/noise_off", "qbar_rms_20_500")  # the start-up's share, which no noise level removes
     lines = [f"The design loop (the controller runtime on its own design model, no model error) driven by the "
              f"sensor's 0.75 arcsec white noise alone has a steady q_bar rms of {noise['qbar_rms']:.2f} arcsec and a "
              f"true attitude rms of {noise['q_rms']:.2f} (steady covariance, discrete Lyapunov equation); the "
-             f"co-simulation gives {simulated:.2f} and {_v(campaign, 'fig9', 'true_attitude_rms_20_500'):.2f}, and "
+             f"co-simulation gives {simulated:.2f} and {mean_of(campaign, 'fig9', 'true_attitude_rms_20_500'):.2f}, and "
              f"{tail:.2f} without noise (the start-up tail, in quadrature with the noise's share). Table 1's column "
              "'design loop' gives the same floor at every R/Q; at R/Q = 0.01 the slow estimator adds the start-up "
              "transient to the window (column 'transient')."]
@@ -146,10 +132,10 @@ def _noise_floor(campaign) -> List[str]:
 def _innovation(campaign) -> List[str]:
     noise = campaign.design["noise"]
     lines = ["m = y - q_bar = (q - q_bar) + v: the sensor noise v plus the prediction error, whose rms a simulation "
-             f"knows. In `fig9`: noise {_v(campaign, 'fig9', 'noise_rms_200_500'):.2f}, prediction error "
-             f"{_v(campaign, 'fig9', 'prediction_error_rms_200_500'):.2f} "
-             f"({_v(campaign, 'fig9/lag_model_table', 'prediction_error_rms_200_500'):.2f} with the design's own lag "
-             f"as the table, {_v(campaign, 'fig9/noise_off', 'prediction_error_rms_200_500'):.3f} without noise): the "
+             f"knows. In `fig9`: noise {mean_of(campaign, 'fig9', 'noise_rms_200_500'):.2f}, prediction error "
+             f"{mean_of(campaign, 'fig9', 'prediction_error_rms_200_500'):.2f} "
+             f"({mean_of(campaign, 'fig9/lag_model_table', 'prediction_error_rms_200_500'):.2f} with the design's own lag "
+             f"as the table, {mean_of(campaign, 'fig9/noise_off', 'prediction_error_rms_200_500'):.3f} without noise): the "
              "prediction error is the filter's response to the noise, not a model error. The design loop predicts "
              f"{noise['prediction_error_rms']:.2f} and m rms {noise['m_rms']:.2f}: at 0.75 arcsec of noise an m rms "
              "of 0.75 would need a perfect prediction; Table 1's column 'm predicted' gives the design's value at each "
@@ -167,17 +153,17 @@ def _innovation(campaign) -> List[str]:
 def _means(campaign) -> List[str]:
     found = campaign.statistics.get("fig9", {}).get("m_mean_200_500")
     error = found.spread / math.sqrt(found.count) if found and found.count > 1 else math.nan
-    return [f"q_bar's mean over 20-500 s is {_v(campaign, 'fig9', 'qbar_mean_20_500'):.4f} arcsec here and "
-            f"{_v(campaign, 'fig9/noise_off', 'qbar_mean_20_500'):.4f} without noise: the tail of the response from "
+    return [f"q_bar's mean over 20-500 s is {mean_of(campaign, 'fig9', 'qbar_mean_20_500'):.4f} arcsec here and "
+            f"{mean_of(campaign, 'fig9/noise_off', 'qbar_mean_20_500'):.4f} without noise: the tail of the response from "
             "80 arcsec after 20 s (the paper's slower transient leaves another tail). m's mean over 200-500 s, "
-            f"{_v(campaign, 'fig9', 'm_mean_200_500'):.5f}, is zero within twice its standard error ({error:.4f}). "
+            f"{mean_of(campaign, 'fig9', 'm_mean_200_500'):.5f}, is zero within twice its standard error ({error:.4f}). "
             "A ratio of two means of order 0.001 arcsec carries no information."]
 
 
 def _mass_spring(campaign) -> List[str]:
     result = campaign.analyses["mass_spring"]
     arc, micro = ARCSEC, 1e-6
-    start_up = _v(campaign, "fig9", "mass_spring_rms") * 1e-3  # m
+    start_up = mean_of(campaign, "fig9", "mass_spring_rms") * 1e-3  # m
     lever_needed = result["lever"] * result["needed_x_rms"] / start_up if start_up > 0 else math.nan
     period = float(campaign.parameters.get("controller.sample_period", 0.5))
     band = 1.0 / (period * PSD_SEGMENT)
@@ -197,7 +183,7 @@ def _mass_spring(campaign) -> List[str]:
         f"{result['arm'] * 1e3:.0f} mm attach arm). The integral drives the torque to zero, and with no other steady "
         "torque that is λ0 = 0: here the mode is invisible in q_bar at first order however much it moves. It "
         f"moves {start_up / micro:.1f} µm rms after 200 s, rung by the start-up (the same without noise; "
-        f"{_v(campaign, 'fig9/level_start_noise_off', 'mass_spring_rms') * 1e3:.2f} µm from q0 = 0), and rings on: "
+        f"{mean_of(campaign, 'fig9/level_start_noise_off', 'mass_spring_rms') * 1e3:.2f} µm from q0 = 0), and rings on: "
         f"its damping ratio is {result['damping_ratio']:.1e}.", "",
         f"What a spike needs. We read 'clearly evident' as a line {result['prominence']:g} times the loop's floor "
         f"in the report's Welch PSD (Hann, {PSD_SEGMENT} samples, noise bandwidth "
@@ -234,101 +220,14 @@ def _mass_spring(campaign) -> List[str]:
         f"at {result['floor_frequency'][np.argmax(result['floor_psd'])]:.2f} Hz), not the mode."]
 
 
-def _table2(campaign) -> List[str]:
-    readings = campaign.design["table2_readings"]
-    lag, reset = readings["lag"], readings["reset"]
-    move = _v(campaign, "fig9", "move_rms")
-    q = {t: _v(campaign, f"table2_reset/{t:g}", "qbar_rms_20_500") for t in (0.2, 2.0, 4.0)}
-    m = {t: _v(campaign, f"table2_reset/{t:g}", "m_rms_200_500") for t in (0.2, 2.0, 4.0)}
-    return [
-        _actuator(campaign, move), "",
-        f"(b) Default reading (`controller.attach_point_model=0`, the lag as the regulator's state; it reproduces the "
-        f"printed roots): the runtime's r_n = u_(n-1) makes u_n = -K4 u_(n-1) - ..., a root near -K4. K4 = "
-        f"{lag[2.0]['K4']:.2f} and {lag[4.0]['K4']:.2f} at τ = 2 and 4 s: spectral radius "
-        f"{lag[2.0]['instant']:.2f} and {lag[4.0]['instant']:.2f} on an instant table, "
-        f"{lag[2.0]['own model']:.2f} and {lag[4.0]['own model']:.2f} on their own lag: both diverge.", "",
-        f"(c) Second reading (`controller.attach_point_model=1`: r lags within the sample and is reset to the command "
-        f"at the next, the paper's 'at the beginning of the next sample period the position is equal to the "
-        f"commanded position'): K4 = {reset[2.0]['K4']:.2f} and {reset[4.0]['K4']:.2f}, stable, q_bar/m "
-        f"{_f(q[2.0])}/{_f(m[2.0])} and {_f(q[4.0])}/{_f(m[4.0])} against {_f(q[0.2])}/{_f(m[0.2])} at τ = 0.2: "
-        f"{q[2.0] / q[0.2] - 1:+.0%} and {m[2.0] / m[0.2] - 1:+.0%} at τ = 2 s, where the paper has "
-        f"{paper.TABLE2[2.0][0] / paper.TABLE2[0.2][0] - 1:+.0%} and "
-        f"{paper.TABLE2[2.0][1] / paper.TABLE2[0.2][1] - 1:+.0%}. "
-        f"It moves the nominal fast root "
-        f"to {min(z.real for z in reset[0.2]['roots']):.3f}, not the printed -0.02: the paper's design is the "
-        "default reading, and its Table 2 rows at 2 and 4 s cannot come from that reading with the runtime it "
-        "states."]
-
-
-def _actuator(campaign, move: float) -> str:
-    """(a) of F6: Table 2's tau = 0 and 0.2 s rows on tables of every swept speed and ramp."""
-    from plant_fmu.stepper import INCH, StepperTableParameters, move_duration
-
-    sample = float(campaign.parameters.get("controller.sample_period", 0.5))
-    grid = {(v, ta): [_v(campaign, f"table2_actuator/{tau:g}/{v:g}/{ta:g}", "qbar_rms_20_500")
-                      for tau in (0.0, NOMINAL_TIME_CONSTANT)] for v in ACTUATOR_SPEEDS for ta in ACTUATOR_RAMPS}
-    speed, move = StepperTableParameters().slew_speed, move * 1e-3  # move_rms is in mm
-    steady = f"The steady moves (rms {move * 1e6:.0f} µm) take {move / speed * 1e3:.2f} ms at {speed / INCH:g} in/s"
-    if not any(math.isfinite(q) for row in grid.values() for q in row):  # the sweep was not run
-        return f"(a) {steady}, far below any τ of the table. The paper prints no speed of its stepper."
-    # the paper's text: Fig. 12a's 1.0 in within one sample period
-    allowed = [key for key in grid if move_duration(INCH, StepperTableParameters(
-        slew_speed=key[0] * INCH, acceleration_time=key[1])) <= sample + 1e-12]
-    holds = {key: [math.isfinite(q) and q < 2 * FLIGHT_RMS for q in row] for key, row in grid.items()}
-    both = [key for key, ok in holds.items() if all(ok)]
-    zero_only = [key for key, ok in holds.items() if ok[1] and not ok[0]]  # tau = 0 lost, tau = 0.2 holds
-    neither = sorted({key[0] for key, ok in holds.items() if not any(ok)})
-    ratio = max(grid[key][0] / grid[key][1] for key in both)
-    paper_ratio = paper.TABLE2[0.0][0] / paper.TABLE2[NOMINAL_TIME_CONSTANT][0]
-
-    def span(keys, index):
-        values = [f"{grid[key][index]:.2f}" for key in keys]
-        return values[0] if min(values) == max(values) else f"{min(values)}-{max(values)}"
-
-    def one_inch(key):
-        return move_duration(INCH, StepperTableParameters(slew_speed=key[0] * INCH, acceleration_time=key[1]))
-
-    admitted = "; ".join(f"{v:g} in/s with t_a = {', '.join(f'{ta:g}' for w, ta in allowed if w == v)} s"
-                         for v in sorted({v for v, _ in allowed}, reverse=True))
-    lags = {lag: _v(campaign, f"table2_lag/{lag:g}", "qbar_rms_20_500") for lag in ACTUATOR_LAGS}
-    text = (f"(a) The table's speed v and ramp t_a over a grid of {len(ACTUATOR_SPEEDS)} speeds "
-            f"({min(ACTUATOR_SPEEDS):g}-{max(ACTUATOR_SPEEDS):g} in/s) and {len(ACTUATOR_RAMPS)} ramps "
-            f"({min(ACTUATOR_RAMPS):g}-{max(ACTUATOR_RAMPS):g} s), seed 1 (`--set table.slew_speed=V --set "
-            f"table.acceleration_time=TA`). The paper names neither; its Fig. 12a moves 1.0 in within one "
-            f"{sample:g} s sample, which admits only tables with 1 in/v + t_a ≤ {sample:g} s: {len(allowed)} of the "
-            f"{len(grid)} grid points ({admitted}). On them q_bar is {span(allowed, 0)} at τ = 0 and "
-            f"{span(allowed, 1)} at τ = {NOMINAL_TIME_CONSTANT:g} (paper {paper.TABLE2[0.0][0]} and "
-            f"{paper.TABLE2[NOMINAL_TIME_CONSTANT][0]})")
-    if any(math.isfinite(q) for q in lags.values()):
-        near = [lag for lag, q in lags.items() if abs(q / paper.TABLE2[0.0][0] - 1) <= CLOSE]
-        text += (f"; a linear lag of L = {min(lags):g}-{max(lags):g} s as the table instead (`--params "
-                 f"lag_model_table --set table.time_constant=L`, the τ = 0 design) gives q_bar "
-                 f"{min(lags.values()):.2f}-{max(lags.values()):.2f} at τ = 0: "
-                 + (f"L = {', '.join(f'{lag:g}' for lag in near)} s comes within {CLOSE:.0%} of the τ = 0 row" if near
-                    else "neither kind of table reproduces the τ = 0 row"))
-    text += (f". Where both designs hold {2 * FLIGHT_RMS:g} arcsec, slower tables degrade them alike (τ = 0 over "
-             f"τ = {NOMINAL_TIME_CONSTANT:g} at most {ratio:.2f}, paper {paper_ratio:.2f})")
-    if zero_only:
-        text += "; τ = 0 alone loses the start-up from 80 arcsec at " + ", ".join(
-            f"v = {v:g} in/s, t_a = {ta:g} s (τ = {NOMINAL_TIME_CONSTANT:g}: {grid[(v, ta)][1]:.2f}; a 1 in move "
-            f"takes {one_inch((v, ta)):.0f} s)" for v, ta in zero_only)
-    if neither:
-        text += f"; at {', '.join(f'{v:g}' for v in neither)} in/s both designs lose it"
-    outside = all(key not in allowed for key in zero_only)
-    verdict = ("within its text the hardware behaves like τ = 0 here, and Table 2's τ = 0 row needs another cause; "
-               "only a table far slower than Fig. 12a shows separates the two designs, and then by divergence"
-               if ratio < 0.5 * paper_ratio and outside else "the table's speed and ramps could explain Table 2's τ = 0 row")
-    return text + f". {steady}: {verdict}."
-
-
 def _bias(campaign) -> List[str]:
     bias = campaign.design["bias"]
     rows = ["| R/Q | L2 [1/s] | closed form, c = 0.10 mm | simulated | closed form, c = 0.40 mm | simulated |",
             "|---|---|---|---|---|---|"]
     for ratio, row in bias["rows"].items():
-        simulated = [_v(campaign, f"fig11/{c * 1e3:.2f}/{ratio:g}", "qbar_mean_200_500") for c in CM_ERRORS]
-        rows.append(f"| {ratio:g} | {row['L2']:.4f} | {row[CM_ERRORS[0]]:.3f} | {_f(simulated[0], 3)} | "
-                    f"{row[CM_ERRORS[1]]:.3f} | {_f(simulated[1], 3)} |")
+        simulated = [mean_of(campaign, f"fig11/{c * 1e3:.2f}/{ratio:g}", "qbar_mean_200_500") for c in CM_ERRORS]
+        rows.append(f"| {ratio:g} | {row['L2']:.4f} | {row[CM_ERRORS[0]]:.3f} | {fixed(simulated[0], 3)} | "
+                    f"{row[CM_ERRORS[1]]:.3f} | {fixed(simulated[1], 3)} |")
     realistic = bias["rows"][0.5][CM_ERRORS[1]] * REALISTIC_CM_OFFSET / CM_ERRORS[1]
     implied = bias["implied_offset"] * 1e3
     return [
@@ -350,10 +249,10 @@ def _bias(campaign) -> List[str]:
 
 def _fig11(campaign) -> List[str]:
     def fluctuation(key, rms, mean):
-        total, bias = _v(campaign, key, rms), _v(campaign, key, mean)
+        total, bias = mean_of(campaign, key, rms), mean_of(campaign, key, mean)
         return math.sqrt(max(total ** 2 - bias ** 2, 0.0))
 
-    large = {r: (_v(campaign, f"fig11/0.40/{r:g}", "qbar_mean_200_500"),
+    large = {r: (mean_of(campaign, f"fig11/0.40/{r:g}", "qbar_mean_200_500"),
                  fluctuation(f"fig11/0.40/{r:g}", "qbar_rms_200_500", "qbar_mean_200_500")) for r in (5.0, 10.0)}
     bias = campaign.design["bias"]["rows"]
     paper_mean, paper_rms, paper_m = (paper.NO_CM_ESTIMATION[k] for k in ("qbar_mean", "qbar_rms", "m_rms"))
@@ -362,13 +261,13 @@ def _fig11(campaign) -> List[str]:
     needed = math.sqrt(paper_rms ** 2 - paper_bias_10 ** 2)
     m_fluctuation = fluctuation("fig11/0.40/5", "m_rms_200_500", "m_mean_200_500")
     table1 = campaign.design.get("table1_noise", {})
-    small = [_v(campaign, f"fig11/0.10/{r:g}", "qbar_rms_200_500") for r in (5.0, 10.0)]
+    small = [mean_of(campaign, f"fig11/0.10/{r:g}", "qbar_rms_200_500") for r in (5.0, 10.0)]
     return [
         "rms² = bias² + fluctuation². The bias falls as 1/L2 with R/Q (previous finding), the fluctuation (sensor "
         f"noise) rises. At c = 0.40 mm the bias² falls from 5 to 10 by {large[5.0][0] ** 2 - large[10.0][0] ** 2:.2f} "
         f"arcsec², the fluctuation² rises by {large[10.0][1] ** 2 - large[5.0][1] ** 2:.2f} "
         f"({large[5.0][1]:.2f} → {large[10.0][1]:.2f} arcsec): the rms still improves at 10. At c = 0.10 mm the two "
-        f"balance (rms {_f(small[0])} and {_f(small[1])}): there the paper's optimum near 5 holds.", "",
+        f"balance (rms {fixed(small[0])} and {fixed(small[1])}): there the paper's optimum near 5 holds.", "",
         f"For the paper's own 0.40 mm run: its fluctuation at R/Q = 5 is √(2.21² - 2.05²) = "
         f"{paper_fluctuation:.2f} arcsec; the bias law takes its -2.05 to {paper_bias_10:.2f} at R/Q = 10, so an "
         f"optimum near 5 needs the fluctuation to reach {needed:.2f} at 10, {needed / paper_fluctuation:.1f} times "
@@ -377,13 +276,13 @@ def _fig11(campaign) -> List[str]:
         f"m: the paper's fluctuation in Fig. 10 is √({paper_m}² - 2.05²) = "
         f"{math.sqrt(paper_m ** 2 - paper_mean ** 2):.2f} arcsec, here {m_fluctuation:.2f}; with the estimator at "
         f"the same R/Q the paper has 1.58 (Table 1), the simulation "
-        f"{_v(campaign, 'fig11_estimator/0.40/5', 'm_rms_200_500'):.2f}, the design loop "
+        f"{mean_of(campaign, 'fig11_estimator/0.40/5', 'm_rms_200_500'):.2f}, the design loop "
         f"{table1.get(5.0, {}).get('m_rms', math.nan):.2f}. The filter itself does not make the paper's excess; its "
         "experiment had fluctuations the model lacks."]
 
 
 _WRITERS: Dict[str, Callable] = {"transient": _transient, "noise_floor": _noise_floor, "innovation": _innovation,
-                                 "means": _means, "mass_spring": _mass_spring, "table2": _table2, "bias": _bias,
+                                 "means": _means, "mass_spring": _mass_spring, "table2": table2_lines, "bias": _bias,
                                  "fig11": _fig11}
 #: What each finding reads: cases of the campaign and analyses that must be there.
 _NEEDS = {"transient": ({"fig9"}, {"design"}), "noise_floor": ({"fig9", "fig9/noise_off"}, {"design"}),

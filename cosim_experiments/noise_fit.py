@@ -36,6 +36,7 @@ from scipy import optimize
 from cosim.simulation import shared_session
 from cosim_metrics import pointing
 from . import paper
+from .campaign_values import mean_of
 
 __all__ = ["BRACKET", "TOLERANCE", "TARGETS", "misfit", "minimise_misfit", "fit_noise", "scaled_rms", "at_fitted_noise"]
 
@@ -137,11 +138,6 @@ def scaled_rms(rms: float, noise_free_rms: float, ratio: float) -> float:
     return math.sqrt(max(noise_free_rms ** 2 + ratio ** 2 * (rms ** 2 - noise_free_rms ** 2), 0.0))
 
 
-def _mean(campaign, key: str, metric: str) -> float:
-    found = campaign.statistics.get(key, {}).get(metric)
-    return found.mean if found else math.nan
-
-
 def at_fitted_noise(campaign) -> Dict[str, object]:
     """Table 1 and Fig. 11 carried to the fitted noise by :func:`scaled_rms`, and the check of the carrying.
 
@@ -161,13 +157,13 @@ def at_fitted_noise(campaign) -> Dict[str, object]:
     for key in campaign.cases:
         kind = key.split("/", 1)[0].split("_")[0]
         if kind in metrics and f"noise_off/{key}" in campaign.cases:
-            rows[key] = {metric: scaled_rms(_mean(campaign, key, metric), _mean(campaign, f"noise_off/{key}", metric),
+            rows[key] = {metric: scaled_rms(mean_of(campaign, key, metric), mean_of(campaign, f"noise_off/{key}", metric),
                                             ratio) for metric in metrics[kind]}
     check = {metric: (rows.get("table1/0.5", {}).get(metric, math.nan), fit["values"][metric])
              for metric in TARGETS}
     alone = {}
     for metric, target in TARGETS.items():
-        noisy, quiet = _mean(campaign, "fig9", metric), _mean(campaign, "fig9/noise_off", metric)
+        noisy, quiet = mean_of(campaign, "fig9", metric), mean_of(campaign, "fig9/noise_off", metric)
         alone[metric] = float(campaign.parameters["sensor.noise_rms"]) * math.sqrt(
             max(target ** 2 - quiet ** 2, 0.0) / (noisy ** 2 - quiet ** 2)) / pointing.ARCSEC
     return {"ratio": ratio, "rows": rows, "check": check, "alone": alone}

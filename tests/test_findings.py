@@ -143,26 +143,26 @@ def _actuator_campaign(q_bar, lag=None):
 
 
 def test_the_actuator_finding_bounds_the_table_by_fig_12a_and_says_when_the_table_explains_table_2():
-    from cosim_experiments.findings import _actuator
+    from cosim_experiments.table2_finding import actuator_text
 
     # the tables Fig. 12a allows (1 in within 0.5 s): 2.5 in/s with ramps up to 0.1 s, 2 in/s without ramps
-    flat = _actuator(_actuator_campaign(lambda tau, v, ta: 0.83 if tau == 0 else 0.82), 0.086)
+    flat = actuator_text(_actuator_campaign(lambda tau, v, ta: 0.83 if tau == 0 else 0.82), 0.086)
     assert ("3 of the 18 grid points (2.5 in/s with t_a = 0, 0.1 s; 2 in/s with t_a = 0 s). On them q_bar is 0.83 "
             "at τ = 0 and 0.82 at τ = 0.2 (paper 1.59 and 0.6)") in flat
     assert "linear lag" not in flat  # not run
     # the linear lags of 0.05-0.4 s: their range, and whether one comes within 10 % of the paper's 1.59
-    lags = _actuator(_actuator_campaign(lambda tau, v, ta: 0.83, lambda L: 0.8 + L), 0.086)
+    lags = actuator_text(_actuator_campaign(lambda tau, v, ta: 0.83, lambda L: 0.8 + L), 0.086)
     assert "gives q_bar 0.85-1.20 at τ = 0: neither kind of table reproduces the τ = 0 row" in lags
-    near = _actuator(_actuator_campaign(lambda tau, v, ta: 0.83, lambda L: 1.5 if L == 0.4 else 0.9), 0.086)
+    near = actuator_text(_actuator_campaign(lambda tau, v, ta: 0.83, lambda L: 1.5 if L == 0.4 else 0.9), 0.086)
     assert "L = 0.4 s comes within 10% of the τ = 0 row" in near
     assert "at most 1.01, paper 2.65" in flat and "Table 2's τ = 0 row needs another cause" in flat
     assert "rms 86 µm) take 1.35 ms at 2.5 in/s" in flat
     # a made-up hardware on which the slow tables separate the designs as the paper's: the finding says so
-    separating = _actuator(_actuator_campaign(lambda tau, v, ta: (1.59 if v < 1 else 0.83) if tau == 0 else 0.6), 0.086)
+    separating = actuator_text(_actuator_campaign(lambda tau, v, ta: (1.59 if v < 1 else 0.83) if tau == 0 else 0.6), 0.086)
     assert "the table's speed and ramps could explain Table 2's τ = 0 row" in separating
     # a diverging table for tau = 0 only is named with its 1 in move time
-    lost = _actuator(_actuator_campaign(lambda tau, v, ta: 1e3 if (tau == 0 and v == 0.05 and ta == 1.0) else 0.8), 0.086)
+    lost = actuator_text(_actuator_campaign(lambda tau, v, ta: 1e3 if (tau == 0 and v == 0.05 and ta == 1.0) else 0.8), 0.086)
     assert "τ = 0 alone loses the start-up from 80 arcsec at v = 0.05 in/s, t_a = 1 s (τ = 0.2: 0.80; a 1 in move takes 21 s)" in lost
-    both = _actuator(_actuator_campaign(lambda tau, v, ta: 1e3 if v == 0.02 else 0.8), 0.086)
+    both = actuator_text(_actuator_campaign(lambda tau, v, ta: 1e3 if v == 0.02 else 0.8), 0.086)
     assert "at 0.02 in/s both designs lose it" in both
-    assert "The paper prints no speed" in _actuator(_actuator_campaign(lambda tau, v, ta: math.nan), 0.086)
+    assert "The paper prints no speed" in actuator_text(_actuator_campaign(lambda tau, v, ta: math.nan), 0.086)

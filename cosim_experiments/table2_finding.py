@@ -1,0 +1,109 @@
+"""F6 of the report, Table 2: the table's speed and ramp, a linear lag as the table, and the design model's two readings.
+
+:func:`table2_lines` writes the finding from the campaign
+(:class:`~cosim_experiments.reproduce.Reproduction`) and its design analysis;
+:mod:`cosim_experiments.findings` places it among the others.
+"""
+from __future__ import annotations
+
+import math
+from typing import List
+
+from . import paper
+from .campaign_values import fixed, mean_of
+from .cases import ACTUATOR_LAGS, ACTUATOR_RAMPS, ACTUATOR_SPEEDS, NOMINAL_TIME_CONSTANT
+
+__all__ = ["FLIGHT_RMS", "CLOSE", "table2_lines", "actuator_text"]
+
+#: what "holds" means for the actuator sweep: q_bar rms below twice this [arcsec]
+FLIGHT_RMS = 1.0
+#: a table that brings q_bar within this fraction of Table 2's tau = 0 row reproduces it
+CLOSE = 0.1
+
+
+def table2_lines(campaign) -> List[str]:
+    """F6: the actuator's uncertainty (:func:`actuator_text`) and the design model's two readings."""
+    readings = campaign.design["table2_readings"]
+    lag, reset = readings["lag"], readings["reset"]
+    move = mean_of(campaign, "fig9", "move_rms")
+    q = {t: mean_of(campaign, f"table2_reset/{t:g}", "qbar_rms_20_500") for t in (0.2, 2.0, 4.0)}
+    m = {t: mean_of(campaign, f"table2_reset/{t:g}", "m_rms_200_500") for t in (0.2, 2.0, 4.0)}
+    return [
+        actuator_text(campaign, move), "",
+        f"(b) Default reading (`controller.attach_point_model=0`, the lag as the regulator's state; it reproduces the "
+        f"printed roots): the runtime's r_n = u_(n-1) makes u_n = -K4 u_(n-1) - ..., a root near -K4. K4 = "
+        f"{lag[2.0]['K4']:.2f} and {lag[4.0]['K4']:.2f} at τ = 2 and 4 s: spectral radius "
+        f"{lag[2.0]['instant']:.2f} and {lag[4.0]['instant']:.2f} on an instant table, "
+        f"{lag[2.0]['own model']:.2f} and {lag[4.0]['own model']:.2f} on their own lag: both diverge.", "",
+        f"(c) Second reading (`controller.attach_point_model=1`: r lags within the sample and is reset to the command "
+        f"at the next, the paper's 'at the beginning of the next sample period the position is equal to the "
+        f"commanded position'): K4 = {reset[2.0]['K4']:.2f} and {reset[4.0]['K4']:.2f}, stable, q_bar/m "
+        f"{fixed(q[2.0])}/{fixed(m[2.0])} and {fixed(q[4.0])}/{fixed(m[4.0])} against {fixed(q[0.2])}/{fixed(m[0.2])} at τ = 0.2: "
+        f"{q[2.0] / q[0.2] - 1:+.0%} and {m[2.0] / m[0.2] - 1:+.0%} at τ = 2 s, where the paper has "
+        f"{paper.TABLE2[2.0][0] / paper.TABLE2[0.2][0] - 1:+.0%} and "
+        f"{paper.TABLE2[2.0][1] / paper.TABLE2[0.2][1] - 1:+.0%}. "
+        f"It moves the nominal fast root "
+        f"to {min(z.real for z in reset[0.2]['roots']):.3f}, not the printed -0.02: the paper's design is the "
+        "default reading, and its Table 2 rows at 2 and 4 s cannot come from that reading with the runtime it "
+        "states."]
+
+
+def actuator_text(campaign, move: float) -> str:
+    """(a) of F6: Table 2's tau = 0 and 0.2 s rows on tables of every swept speed and ramp."""
+    from plant_fmu.stepper import INCH, StepperTableParameters, move_duration
+
+    sample = float(campaign.parameters.get("controller.sample_period", 0.5))
+    grid = {(v, ta): [mean_of(campaign, f"table2_actuator/{tau:g}/{v:g}/{ta:g}", "qbar_rms_20_500")
+                      for tau in (0.0, NOMINAL_TIME_CONSTANT)] for v in ACTUATOR_SPEEDS for ta in ACTUATOR_RAMPS}
+    speed, move = StepperTableParameters().slew_speed, move * 1e-3  # move_rms is in mm
+    steady = f"The steady moves (rms {move * 1e6:.0f} µm) take {move / speed * 1e3:.2f} ms at {speed / INCH:g} in/s"
+    if not any(math.isfinite(q) for row in grid.values() for q in row):  # the sweep was not run
+        return f"(a) {steady}, far below any τ of the table. The paper prints no speed of its stepper."
+    # the paper's text: Fig. 12a's 1.0 in within one sample period
+    allowed = [key for key in grid if move_duration(INCH, StepperTableParameters(
+        slew_speed=key[0] * INCH, acceleration_time=key[1])) <= sample + 1e-12]
+    holds = {key: [math.isfinite(q) and q < 2 * FLIGHT_RMS for q in row] for key, row in grid.items()}
+    both = [key for key, ok in holds.items() if all(ok)]
+    zero_only = [key for key, ok in holds.items() if ok[1] and not ok[0]]  # tau = 0 lost, tau = 0.2 holds
+    neither = sorted({key[0] for key, ok in holds.items() if not any(ok)})
+    ratio = max(grid[key][0] / grid[key][1] for key in both)
+    paper_ratio = paper.TABLE2[0.0][0] / paper.TABLE2[NOMINAL_TIME_CONSTANT][0]
+
+    def span(keys, index):
+        values = [f"{grid[key][index]:.2f}" for key in keys]
+        return values[0] if min(values) == max(values) else f"{min(values)}-{max(values)}"
+
+    def one_inch(key):
+        return move_duration(INCH, StepperTableParameters(slew_speed=key[0] * INCH, acceleration_time=key[1]))
+
+    admitted = "; ".join(f"{v:g} in/s with t_a = {', '.join(f'{ta:g}' for w, ta in allowed if w == v)} s"
+                         for v in sorted({v for v, _ in allowed}, reverse=True))
+    lags = {lag: mean_of(campaign, f"table2_lag/{lag:g}", "qbar_rms_20_500") for lag in ACTUATOR_LAGS}
+    text = (f"(a) The table's speed v and ramp t_a over a grid of {len(ACTUATOR_SPEEDS)} speeds "
+            f"({min(ACTUATOR_SPEEDS):g}-{max(ACTUATOR_SPEEDS):g} in/s) and {len(ACTUATOR_RAMPS)} ramps "
+            f"({min(ACTUATOR_RAMPS):g}-{max(ACTUATOR_RAMPS):g} s), seed 1 (`--set table.slew_speed=V --set "
+            f"table.acceleration_time=TA`). The paper names neither; its Fig. 12a moves 1.0 in within one "
+            f"{sample:g} s sample, which admits only tables with 1 in/v + t_a ≤ {sample:g} s: {len(allowed)} of the "
+            f"{len(grid)} grid points ({admitted}). On them q_bar is {span(allowed, 0)} at τ = 0 and "
+            f"{span(allowed, 1)} at τ = {NOMINAL_TIME_CONSTANT:g} (paper {paper.TABLE2[0.0][0]} and "
+            f"{paper.TABLE2[NOMINAL_TIME_CONSTANT][0]})")
+    if any(math.isfinite(q) for q in lags.values()):
+        near = [lag for lag, q in lags.items() if abs(q / paper.TABLE2[0.0][0] - 1) <= CLOSE]
+        text += (f"; a linear lag of L = {min(lags):g}-{max(lags):g} s as the table instead (`--params "
+                 f"lag_model_table --set table.time_constant=L`, the τ = 0 design) gives q_bar "
+                 f"{min(lags.values()):.2f}-{max(lags.values()):.2f} at τ = 0: "
+                 + (f"L = {', '.join(f'{lag:g}' for lag in near)} s comes within {CLOSE:.0%} of the τ = 0 row" if near
+                    else "neither kind of table reproduces the τ = 0 row"))
+    text += (f". Where both designs hold {2 * FLIGHT_RMS:g} arcsec, slower tables degrade them alike (τ = 0 over "
+             f"τ = {NOMINAL_TIME_CONSTANT:g} at most {ratio:.2f}, paper {paper_ratio:.2f})")
+    if zero_only:
+        text += "; τ = 0 alone loses the start-up from 80 arcsec at " + ", ".join(
+            f"v = {v:g} in/s, t_a = {ta:g} s (τ = {NOMINAL_TIME_CONSTANT:g}: {grid[(v, ta)][1]:.2f}; a 1 in move "
+            f"takes {one_inch((v, ta)):.0f} s)" for v, ta in zero_only)
+    if neither:
+        text += f"; at {', '.join(f'{v:g}' for v in neither)} in/s both designs lose it"
+    outside = all(key not in allowed for key in zero_only)
+    verdict = ("within its text the hardware behaves like τ = 0 here, and Table 2's τ = 0 row needs another cause; "
+               "only a table far slower than Fig. 12a shows separates the two designs, and then by divergence"
+               if ratio < 0.5 * paper_ratio and outside else "the table's speed and ramps could explain Table 2's τ = 0 row")
+    return text + f". {steady}: {verdict}."
