@@ -13,6 +13,7 @@ from cosim_tools.bench_report import NOT_MEASURED, markdown, peer_ratio, ranked,
 from cosim_tools.bench_startup import INTERPRETER, median_run
 
 
+@pytest.mark.slow
 def test_quick_benchmark_runs_every_peer_or_says_why(ssp_path, tmp_path, capsys):
     status = cli.main(["bench", str(ssp_path), "--out", str(tmp_path), "--quick", "--repetitions", "1",
                        "--no-campaign", "--soak-hours", "0.05"])

@@ -163,17 +163,24 @@ def test_every_test_the_tests_readme_names_exists():
     assert not missing, missing
 
 
-def _module_table(readme):
-    """The modules the first table of ``readme`` headed ``| module |`` or ``| file |`` lists (``x.py``)."""
+def _module_rows(readme):
+    """``(modules, contents)`` for each row of the first table of ``readme`` headed ``| module |`` or ``| file |``:
+    the modules (``x.py``) its first cell names and the text of its other cells."""
     rows, inside = [], False
     for line in readme.read_text(encoding="utf-8").splitlines():
         if re.match(r"\|\s*(module|file)\s*\|", line):
             inside = True
         elif inside and line.startswith("|"):
-            rows += re.findall(r"`(\w+\.py)`", line.split("|")[1])
+            cells = line.split("|")
+            rows.append((re.findall(r"`(\w+\.py)`", cells[1]), "|".join(cells[2:])))
         elif inside:
             break
     return rows
+
+
+def _module_table(readme):
+    """The modules the first table of ``readme`` headed ``| module |`` or ``| file |`` lists (``x.py``)."""
+    return [module for modules, _ in _module_rows(readme) for module in modules]
 
 
 @pytest.mark.parametrize("package", ["plant_fmu", "controller_fmu"])
@@ -182,6 +189,57 @@ def test_a_model_packages_readme_lists_exactly_its_modules(package):
     modules = sorted(path.name for path in (ROOT / package).glob("*.py") if path.name != "__init__.py")
     assert len(listed) == len(set(listed)), listed
     assert sorted(listed) == modules, f"{package}/README.md's module table: {sorted(listed)}, the package: {modules}"
+
+
+def _resolved(dotted: str):
+    """The object a dotted name of this project names (the longest importable module, then its attributes)."""
+    import importlib
+
+    parts = dotted.split(".")
+    for length in range(len(parts), 0, -1):
+        try:
+            found = importlib.import_module(".".join(parts[:length]))
+        except ModuleNotFoundError:
+            continue
+        for name in parts[length:]:
+            found = getattr(found, name)
+        return found
+    raise ModuleNotFoundError(dotted)
+
+
+@pytest.mark.parametrize("package", ["plant_fmu", "controller_fmu"])
+def test_every_name_a_model_packages_readme_gives_is_in_the_package(package):
+    """The names in each row of the module table are that module's (a method of a class the row names counts), and
+    every file, folder and dotted name of this project the readme mentions exists: a move leaves no stale line."""
+    import importlib
+
+    readme = ROOT / package / "README.md"
+    text = readme.read_text(encoding="utf-8")
+    stale = []
+    for modules, contents in _module_rows(readme):
+        for module in modules:
+            found = importlib.import_module(f"{package}.{module[:-3]}")
+            names = re.findall(r"`(\w+)(?:\(\w*\))?`", contents)
+            classes = [getattr(found, name) for name in names if isinstance(getattr(found, name, None), type)]
+            stale += [f"{module}: {name}" for name in names
+                      if not hasattr(found, name) and not any(hasattr(cls, name) for cls in classes)]
+    assert _module_rows(readme) and not stale, stale
+    paths = set(re.findall(r"`(\w+(?:/\w+)*\.py)`", text)) | set(re.findall(r"\b((?:\w+/)+\w+\.py)\b", text))
+    folders = set(re.findall(r"`(\w+)/`", text))
+    missing = [path for path in sorted(paths | folders)
+               if not ((ROOT / package / path).exists() or (ROOT / path).exists())]
+    assert paths and not missing, missing
+    ours = {"cosim", "cosim_build", "cosim_experiments", "cosim_metrics", "fmu_runtime", "plant_fmu", "controller_fmu"}
+    local = {path.stem for path in (ROOT / package).glob("*.py")}
+    dotted = [name for name in set(re.findall(r"`(\w+(?:\.\w+)+)(?:\(\w*\))?`", text))
+              if name.split(".")[0] in ours | local and not name.endswith(".py")]
+    unresolved = []
+    for name in sorted(dotted):
+        try:
+            _resolved(name if name.split(".")[0] in ours else f"{package}.{name}")
+        except (ImportError, AttributeError):
+            unresolved.append(name)
+    assert not unresolved, unresolved
 
 
 #: How a shell block of the docs names a file or folder it writes: gcc's -o, OMSimulator's --resultFile=,

@@ -19,7 +19,7 @@ import cosim_build.builder as build
 from cosim.content_guid import GUID_MEMBER, digest_guid
 from cosim_build import native
 from tests.outside_tools import outside_tool
-from tests.test_standalone_fmus import _run_script, fmpy_pythons  # noqa: F401 (a fixture)
+from fresh_venvs import _run_script
 
 IDENTIFIERS = ("StepperTable", "AirBearingVehicle", "Autocollimator", "PointingController", "OrbitalSubsatellite")
 OK, ERROR = 0, 3

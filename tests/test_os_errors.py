@@ -233,6 +233,7 @@ def test_an_out_folder_that_cannot_be_written_is_refused_before_the_run_in_one_l
     assert list(closed.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_running_out_of_memory_is_one_line_status_1(tmp_path, ssp_path):
     # a 40 kB grid of 8e9 points with --max-runs raised ended in a 35-line MemoryError traceback under ulimit -v
     values = ", ".join(str(0.001 * (index + 1)) for index in range(2000))

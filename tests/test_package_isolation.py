@@ -15,7 +15,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 from test_c_host import CLEAN_ENVIRONMENT, hosts  # noqa: F401 (the C hosts, compiled once)
-from test_standalone_fmus import _interpreter, _make_venv, _run_script
+from fresh_venvs import _run_script
 
 MARKER = "        self.measurement = self.detector_signal * self.parameters.dynamic_range"
 OFFSET = 1e-3  # what the edited copy adds to every measurement
@@ -54,12 +54,6 @@ def test_an_unedited_fmu_is_imported_under_its_folders_name(fmu_paths, tmp_path)
     assert package in sys.modules and sys.modules[package].__file__.endswith(f"/resources/{package}/__init__.py")
 
 
-@pytest.fixture(scope="module")
-def plain_fmpy(tmp_path_factory):
-    """A fresh venv of the running CPython with only fmpy."""
-    return _make_venv(_interpreter(sys.version_info.minor), tmp_path_factory.mktemp("plain_fmpy") / "venv")
-
-
 IN_ONE_PROCESS = """
     import json, sys
     import numpy as np
@@ -73,11 +67,11 @@ IN_ONE_PROCESS = """
 
 @pytest.mark.slow
 @pytest.mark.parametrize("first", ["original", "edited"])
-def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_plain_fmpy(plain_fmpy, fmu_paths, edited,
+def test_an_edited_copy_under_the_same_package_name_runs_its_own_code_in_plain_fmpy(fmpy_python, fmu_paths, edited,
                                                                                     first, tmp_path):
     original = fmu_paths["Autocollimator"]
     order = [original, edited, original] if first == "original" else [edited, original, edited]
-    completed = _run_script(plain_fmpy, IN_ONE_PROCESS, *order, cwd=tmp_path)
+    completed = _run_script(fmpy_python, IN_ONE_PROCESS, *order, cwd=tmp_path)
     offsets = json.loads(completed.stdout.strip().splitlines()[-1])
     sign = 1.0 if first == "original" else -1.0
     # each run differs from the first by exactly the edit, everywhere, or not at all

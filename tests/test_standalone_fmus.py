@@ -22,61 +22,14 @@ import pytest
 
 from cosim_build import native
 from cosim.simulation import simulate
+from fresh_venvs import MINORS, _clean_environment, _run_script
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "fmpy_closed_loop.py"
 IDENTIFIERS = ("StepperTable", "AirBearingVehicle", "Autocollimator", "PointingController", "OrbitalSubsatellite")
 # the thousand load cycles: the laboratory's four (every FMU ships the same native layer, a test below)
 CYCLED = IDENTIFIERS[:4]
-MINORS = (9, 10, 11, 12, 13)
 SHIPPED_NAMES = ("plant_fmu", "controller_fmu", "fmu_runtime", "pythonfmu", "cosim", "cosim_build")
-
-
-def _interpreter(minor):
-    """A CPython 3.minor on this machine: the running one, pyenv's, or one on PATH."""
-    if sys.version_info[:2] == (3, minor):
-        return sys.executable
-    pyenv = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
-    for candidate in sorted(pyenv.glob(f"3.{minor}.*/bin/python3"), reverse=True):
-        return str(candidate)
-    return shutil.which(f"python3.{minor}")
-
-
-def _clean_environment():
-    return {key: value for key, value in os.environ.items() if not key.startswith(("PYTHON", "VIRTUAL_ENV"))}
-
-
-def _make_venv(python, folder: Path):
-    subprocess.run([python, "-m", "venv", str(folder)], check=True, capture_output=True)
-    completed = subprocess.run([str(folder / "bin" / "python"), "-m", "pip", "install", "--quiet", "fmpy"],
-                               capture_output=True, text=True, env=_clean_environment())
-    if completed.returncode != 0:
-        pytest.fail(f"pip install fmpy under {python} failed: {completed.stderr.strip().splitlines()[-1:]}")
-    return folder / "bin" / "python"
-
-
-@pytest.fixture(scope="session")
-def fmpy_pythons(tmp_path_factory):
-    """minor -> python of a fresh venv with only fmpy; the versions this machine lacks are reported."""
-    root = tmp_path_factory.mktemp("fmpy_venvs")
-    found = {minor: _interpreter(minor) for minor in MINORS}
-    present = {minor: python for minor, python in found.items() if python}
-    with ThreadPoolExecutor(max_workers=len(present)) as pool:
-        futures = {minor: pool.submit(_make_venv, python, root / f"3.{minor}") for minor, python in present.items()}
-        venvs = {minor: future.result() for minor, future in futures.items()}
-    missing = [f"3.{minor}" for minor in MINORS if minor not in present]
-    if missing:
-        print(f"\nCPythons not on this machine, not tested: {', '.join(missing)}")
-    return venvs
-
-
-def _run_script(python, script: str, *arguments, cwd: Path, timeout=600):
-    path = cwd / "user_script.py"
-    path.write_text(textwrap.dedent(script))
-    completed = subprocess.run([str(python), str(path), *map(str, arguments)], cwd=cwd, capture_output=True,
-                               text=True, env=_clean_environment(), timeout=timeout)
-    assert completed.returncode == 0, completed.stderr[-3000:]
-    return completed
 
 
 USER_SCRIPT = """

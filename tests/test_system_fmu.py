@@ -10,7 +10,6 @@ import csv
 import json
 import re
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from cosim.errors import CosimError
 from cosim.simulation import simulate
 from cosim_tools.system_fmu import PLATFORM, build_system_fmu, system_fmu_path
 from tests.outside_tools import outside_tool
-from tests.test_standalone_fmus import _make_venv, _run_script
+from fresh_venvs import _run_script
 
 STEP = 0.05  # the SSD's step, the container's fixedInternalStepSize
 STOP = 30.0
@@ -137,9 +136,9 @@ FMPY_ONLY = """
 
 
 @pytest.mark.slow
-def test_a_fresh_venv_with_only_fmpy_runs_the_system_fmu_as_the_masters_jacobi(system_fmu, jacobi, tmp_path):
-    python = _make_venv(sys.executable, tmp_path / "venv")
-    completed = _run_script(python, FMPY_ONLY, system_fmu, json.dumps(CHANGED), cwd=tmp_path)
+def test_a_fresh_venv_with_only_fmpy_runs_the_system_fmu_as_the_masters_jacobi(fmpy_python, system_fmu, jacobi,
+                                                                                tmp_path):
+    completed = _run_script(fmpy_python, FMPY_ONLY, system_fmu, json.dumps(CHANGED), cwd=tmp_path)
     report = json.loads(completed.stdout.strip().splitlines()[-1])
     assert report["problems"] == [] and report["leaked"] == []
     for run, ours in zip(report["runs"], jacobi):
