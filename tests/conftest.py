@@ -38,10 +38,7 @@ def private_cache(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fmpy_venvs(tmp_path_factory) -> FmpyVenvs:
-    """The run's venvs with only fmpy, one per CPython (fresh_venvs.FmpyVenvs), each made when first asked for:
-    in the session's folder, or under pytest-xdist in the run's, which its worker processes share."""
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        return FmpyVenvs(tmp_path_factory.getbasetemp().parent / "fmpy_venvs")
+    """The session's venvs with only fmpy, one per CPython (fresh_venvs.FmpyVenvs), each made when first asked for."""
     return FmpyVenvs(tmp_path_factory.mktemp("fmpy_venvs"))
 
 

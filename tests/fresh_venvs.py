@@ -4,7 +4,6 @@ The suite's own process has this project installed, so an FMU that imported a na
 would look fine in it; the tests that need a host with nothing of ours run their scripts in these venvs, from an
 empty folder, with an environment that names no Python path.
 """
-import fcntl
 import os
 import shutil
 import subprocess
@@ -53,9 +52,8 @@ def _run_script(python, script: str, *arguments, cwd: Path, timeout=600):
 
 
 class FmpyVenvs:
-    """The venvs with only fmpy, by CPython minor, each made on its first request (several at once in parallel),
-    then shared by the session's tests, and by the processes of one run under pytest-xdist (``root`` is then the
-    run's folder; a lock file per venv): the tests only run scripts in them, none installs anything into one."""
+    """The session's venvs with only fmpy, by CPython minor, each made on its first request (several at once in
+    parallel), then shared: the tests only run scripts in them, none installs anything into one."""
 
     def __init__(self, root: Path):
         self.root = root
@@ -66,16 +64,7 @@ class FmpyVenvs:
         """The python of the venv of CPython 3.minor (by default the running one)."""
         with self._locks[minor]:
             if minor not in self._made:
-                folder = self.root / f"3.{minor}"
-                self.root.mkdir(parents=True, exist_ok=True)
-                with open(self.root / f"3.{minor}.lock", "w") as lock:
-                    fcntl.flock(lock, fcntl.LOCK_EX)  # another process of the run may be making it
-                    made = self.root / f"3.{minor}.made"
-                    if not made.exists():
-                        shutil.rmtree(folder, ignore_errors=True)  # a venv its maker failed to finish
-                        _make_venv(_interpreter(minor), folder)
-                        made.touch()
-                self._made[minor] = folder / "bin" / "python"
+                self._made[minor] = _make_venv(_interpreter(minor), self.root / f"3.{minor}")
             return self._made[minor]
 
     def every_present(self):
