@@ -13,7 +13,7 @@ import time
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from multiprocessing import resource_tracker
+from multiprocessing import resource_tracker, util as multiprocessing_util
 from typing import Callable, Iterable, Optional
 
 from cosim.errors import CosimError
@@ -101,6 +101,16 @@ def _ready() -> bool:
 _SOCKET_FOLDER_LENGTH = 80
 
 
+def _short_temporary_root() -> str:
+    """A writable system temporary folder short enough for the fork server's socket (Python 3.12's choice)."""
+    for root in ("/tmp", "/var/tmp", "/usr/tmp"):
+        if os.path.isdir(root) and os.access(root, os.W_OK | os.X_OK):
+            return root
+    raise CosimError(f"$TMPDIR {tempfile.gettempdir()!r} is too long for the campaign workers' socket (more than "
+                     f"{_SOCKET_FOLDER_LENGTH} characters with its folder) and no short temporary folder is "
+                     "writable; set TMPDIR to a shorter folder")
+
+
 def _keep_multiprocessing_temporaries() -> None:
     """Have multiprocessing's temporaries live in this process's folder, and its resource tracker stay quiet.
 
@@ -113,10 +123,14 @@ def _keep_multiprocessing_temporaries() -> None:
     config = multiprocessing.current_process()._config  # where multiprocessing.util.get_temp_dir keeps it
     if config.get("tempdir") is None:
         folder = tempfile.mkdtemp(prefix="pymp-", dir=process_folder())
-        if len(folder) <= _SOCKET_FOLDER_LENGTH:
-            config["tempdir"] = folder
-        else:  # a long $TMPDIR: multiprocessing's own choice (Python 3.12 and later fall back to /tmp)
+        if len(folder) > _SOCKET_FOLDER_LENGTH:
+            # a long $TMPDIR: the socket would not fit, and on Python 3.11 and earlier multiprocessing put it there
+            # anyway (the workers died as they started); a short system folder instead, as Python 3.12 does.
+            # Removed at exit; only a kill leaves it, as it leaves multiprocessing's own.
             os.rmdir(folder)
+            folder = tempfile.mkdtemp(prefix="pymp-", dir=_short_temporary_root())
+            multiprocessing_util.Finalize(None, shutil.rmtree, args=(folder, True), exitpriority=-100)
+        config["tempdir"] = folder
     saved, quiet = os.dup(2), os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(quiet, 2)

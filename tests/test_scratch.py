@@ -68,3 +68,19 @@ def test_no_temporary_folder_is_left_after_success_failure_interruption_or_a_kil
     assert list((folders["killed"] / "tmp").iterdir()) == [mine]
     scratch.remove_process_folder(str(folders["killed"] / "tmp"))
     assert not list((folders["killed"] / "tmp").iterdir())
+
+
+@pytest.mark.slow
+def test_a_campaign_runs_its_workers_under_a_temporary_folder_too_long_for_their_socket(ssp_path, here):
+    # the fork server's socket lives in multiprocessing's temporary folder and must fit the 108 bytes of an
+    # AF_UNIX address; under a long $TMPDIR Python 3.11 and earlier put it there anyway and every worker died as
+    # it started (found by running the suite under pytest-xdist, whose temporary paths are longer)
+    deep = here / ("t" * 60) / ("m" * 60)
+    deep.mkdir(parents=True)
+    (here / "c.toml").write_text(CAMPAIGN.format(ssp=ssp_path.as_posix()).replace("runs = 1", "runs = 2"))
+    done = subprocess.run([sys.executable, "-m", "cosim_cli", "campaign", "c.toml", "--no-progress", "--workers", "2"],
+                          cwd=here, env=dict(os.environ, TMPDIR=str(deep)), capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert len(campaign.read_journal(here / "out" / campaign.JOURNAL)) == 2
+    assert not list(deep.iterdir())  # this process's folder went at exit, and nothing of multiprocessing's is in it
