@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from cosim import scratch
-from test_leftovers import _compilers, _marked_processes
+from test_killed_processes import _compilers, _marked_processes
 
 
 def test_a_program_run_owned_has_the_process_folder_as_its_temporary_directory():
