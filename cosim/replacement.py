@@ -12,9 +12,13 @@ variable of the same name with the same causality, type and unit:
   ``String`` (the ones this master exchanges);
 * unit: the same unit, or one of the same base units that a connection converts
   (:mod:`cosim.units`: SSP 1.0's and FMI's definitions by base units, factor and
-  offset); a unit of other base units, no unit where the SSD gives one, or a unit
-  either side names without a ``BaseUnit``, is refused.  The connector takes the
-  FMU's unit, in which its values are recorded.
+  offset); a unit of other base units, or a unit either side names without a
+  ``BaseUnit``, is refused.  The connector takes the FMU's unit, in which its
+  values are recorded.  A variable that declares no unit where the SSD gives
+  one (FMI's unit attribute is optional, and pythonfmu's ``Real`` has none) is
+  taken as carrying the SSD's unit, unconverted, as SSP tools do: FMI says
+  nothing of a unitless variable's unit, so the SSD's is the only one there
+  is; the connector keeps it, with a :class:`~cosim.errors.CosimWarning` naming it.
 
 A connector that a connection uses must be matched.  What the old component
 had that the loop does not need, its connectors that no connection uses and
@@ -95,14 +99,16 @@ def _described(kind: str, kind_type: Optional[str], unit: Optional[str]) -> str:
 
 def match_component(component: Component, connected: Mapping[str, str], interface: FmuInterface,
                     ssd_unit_definitions: Mapping[str, Optional[UnitDefinition]], fmu: str
-                    ) -> Tuple[List[str], List[str], Dict[str, object]]:
-    """The connectors of ``component`` against ``interface``: ``(mismatches, missing, kept connectors)``.
+                    ) -> Tuple[List[str], List[str], Dict[str, object], List[str]]:
+    """The connectors of ``component`` against ``interface``: ``(mismatches, missing, kept connectors, unitless)``.
 
     ``connected`` names, for each connector a connection uses, the other end
     (``sensor.measurement``).  Each mismatch and each missing connector is one
-    line naming ``fmu``, the connector, what the SSD wants and what the FMU has.
+    line naming ``fmu``, the connector, what the SSD wants and what the FMU has;
+    each of ``unitless`` names a connector kept in the SSD's unit because its
+    variable declares none.
     """
-    mismatches, missing, kept = [], [], {}
+    mismatches, missing, kept, unitless = [], [], {}, []
     for connector in component.connectors.values():
         name = f"{component.name}.{connector.name}"
         wanted = _described(connector.kind, connector.type, connector.unit)
@@ -113,16 +119,21 @@ def match_component(component: Component, connected: Mapping[str, str], interfac
                     f"{quoted(connector.name)}{_close(connector.name, interface.variables)}")
             (mismatches if via else missing).append(line)
             continue
-        unit = unit_problem(connector.unit, ssd_unit_definitions, variable.unit, interface.units)
+        unit = None if variable.unit is None else unit_problem(connector.unit, ssd_unit_definitions, variable.unit,
+                                                                interface.units)
         if variable.causality != connector.kind or (connector.type is not None and variable.type != connector.type) \
                 or unit is not None:
             has = _described(variable.causality, variable.type, variable.unit)
             mismatches.append(f"{fmu}: connector {quoted(name)}{via}: the SSD wants {wanted}, the FMU has {has}"
                               f"{f' ({unit})' if unit else ''}")
             continue
+        if connector.unit is not None and variable.unit is None:
+            unitless.append(f"{name} has no unit in {fmu}; taken as the SSD's {connector.unit}, unconverted")
+            kept[connector.name] = connector
+            continue
         # in the FMU's own unit: a connection from or to another unit of the quantity converts (cosim.units)
         kept[connector.name] = replace(connector, unit=variable.unit if connector.unit is not None else None)
-    return mismatches, missing, kept
+    return mismatches, missing, kept, unitless
 
 
 @dataclass(frozen=True)
@@ -134,13 +145,14 @@ class Replacement:
     sha256: str
     left_out: Tuple[str, ...]  # the lines of what the new FMU lacks, left out with replace_missing="warn"
     stateless: str = ""  # the capability flag the FMU declares false that a checkpoint needs, if any
+    unitless: Tuple[str, ...] = ()  # the lines of the connectors taken in the SSD's unit, their variables having none
 
     def record(self) -> Dict[str, str]:
         """The replacement as a checkpoint records it and a resume must repeat: the FMU's name and content."""
         return {"fmu": self.path.name, "sha256": self.sha256}
 
     def log(self) -> List[LogRecord]:
-        return [LogRecord(self.component, "WARNING", "replacement", line) for line in self.left_out]
+        return [LogRecord(self.component, "WARNING", "replacement", line) for line in self.unitless + self.left_out]
 
 
 def replace_components(structure: SystemStructure, replacements: Sequence[Tuple[str, Path]],
@@ -179,7 +191,7 @@ def replace_components(structure: SystemStructure, replacements: Sequence[Tuple[
                 connected[connection.start_connector] = f"{connection.end_element}.{connection.end_connector}"
             if connection.end_element == name:
                 connected[connection.end_connector] = f"{connection.start_element}.{connection.start_connector}"
-        mismatches, lacking, kept = match_component(structure.components[name], connected, interface, units, fmu)
+        mismatches, lacking, kept, unitless = match_component(structure.components[name], connected, interface, units, fmu)
         dropped = []
         for parameter, (_, _, unit, origin) in bound.items():
             component, _, variable = parameter.partition(".")
@@ -199,13 +211,13 @@ def replace_components(structure: SystemStructure, replacements: Sequence[Tuple[
             lacking = []
         if mismatches:
             raise ReplacementError(name, str(path), mismatches)
-        for line in lacking:
-            warnings.warn(f"{line}; left out", CosimWarning, stacklevel=4)
+        for line in unitless + [f"{line}; left out" for line in lacking]:
+            warnings.warn(line, CosimWarning, stacklevel=4)
         component = structure.components[name]
         components[name] = replace(component, source=str(Path(path).resolve()), connectors=kept)
         unbound.update(dropped)
         done.append(Replacement(name, path, file_digest(path), tuple(f"{line}; left out" for line in lacking),
-                                _stateless(description)))
+                                _stateless(description), tuple(unitless)))
     return replace(structure, components=components, unbound=frozenset(unbound)), done
 
 

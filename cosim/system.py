@@ -11,7 +11,7 @@ import ctypes
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from . import limits, ssp
 from .errors import CosimError, CosimWarning, quoted
@@ -111,6 +111,7 @@ def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]
     links, driven = [], {}
     units = {name: fmu_units(slave.model_description, Path(structure.components[name].source).name)
              for name, slave in slaves.items()}
+    ssd = ssd_units(structure.folder / "SystemStructure.ssd")
     for connection in structure.connections:
         for element, connector, direction in ((connection.start_element, connection.start_connector, "output"),
                                               (connection.end_element, connection.end_connector, "input")):
@@ -131,12 +132,13 @@ def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]
         if source.type != target.type:
             raise CosimError(f"SystemStructure.ssd: connection {connection} joins a {source.type} to a {target.type}")
         # the same unit, or one of the same base units converted (two FMUs' definitions of one name are compared too)
-        source_units, target_units = units[connection.start_element], units[connection.end_element]
-        problem = unit_problem(target.unit, target_units, source.unit, source_units)
-        if problem is not None or (source.unit is None) != (target.unit is None):
-            raise CosimError(f"SystemStructure.ssd: connection {connection} joins unit {source.unit!r} "
-                             f"to unit {target.unit!r}{f' ({problem})' if problem else ''}")
-        scale, offset = conversion(source.unit, source_units, target.unit, target_units)
+        source_unit, source_units = _unit(structure, connection.start_element, source, units, ssd)
+        target_unit, target_units = _unit(structure, connection.end_element, target, units, ssd)
+        problem = unit_problem(target_unit, target_units, source_unit, source_units)
+        if problem is not None or (source_unit is None) != (target_unit is None):
+            raise CosimError(f"SystemStructure.ssd: connection {connection} joins unit {source_unit!r} "
+                             f"to unit {target_unit!r}{f' ({problem})' if problem else ''}")
+        scale, offset = conversion(source_unit, source_units, target_unit, target_units)
         key = (connection.end_element, connection.end_connector)
         if key in driven:
             raise CosimError(f"SystemStructure.ssd: input {key[0]}.{key[1]} is connected twice "
@@ -145,6 +147,15 @@ def _check_connection_types(structure: SystemStructure, slaves: Dict[str, Slave]
         links.append(Link(slaves[connection.start_element], source, slaves[connection.end_element], target,
                           str(connection), scale, offset))
     return links
+
+
+def _unit(structure: SystemStructure, element: str, port: Port, units, ssd) -> Tuple[Optional[str], Mapping]:
+    """``(unit, its definitions)`` of a port on a connection: its FMU's; for a variable that declares none, the SSD
+    connector's, defined by the SSD (FMI says nothing of a unitless variable's unit: the SSD's is the only one)."""
+    connector = structure.components[element].connectors.get(port.name)
+    if port.unit is None and connector is not None and connector.unit is not None:
+        return connector.unit, ssd
+    return port.unit, units[element]
 
 
 def _feedthrough(slave: Slave) -> Dict[str, List[str]]:
@@ -207,7 +218,8 @@ def _check_connectors(structure: SystemStructure, slaves: Dict[str, Slave]) -> N
                 raise CosimError(f"SystemStructure.ssd: connector {quoted(name + '.' + connector.name)} "
                                  f"is {connector.type} but "
                                  f"the FMU variable is {variable.type}")
-            if connector.unit is not None and connector.unit != variable.unit:
+            # a variable of no unit is in the connector's (cosim.replacement warns of it for a user's FMU)
+            if connector.unit is not None and variable.unit is not None and connector.unit != variable.unit:
                 raise CosimError(f"SystemStructure.ssd: connector {quoted(name + '.' + connector.name)} has unit "
                                  f"{connector.unit!r} but the FMU variable has {variable.unit!r}")
 

@@ -70,7 +70,7 @@ KELVIN, CELSIUS = UnitDefinition((0,) * 4 + (1, 0, 0, 0)), UnitDefinition((0,) *
     ("rad", "arcsec", {"arcsec": ARCSEC}, None, (np.pi / 648000, 0.0)),  # a value in rad is 4.8e-6 x the arcsec
     ("K", "degC", {"degC": CELSIUS}, None, (1.0, 273.15)),  # an offset
     ("rad", "rad", {"rad": ARCSEC}, None, (np.pi / 648000, 0.0)),  # one name, two definitions: the definitions
-    ("rad", None, {}, "no unit", None),
+    ("rad", None, {}, "no unit", None),  # to unit_problem; a replacement takes the SSD's unit (match_component)
     ("rad", "m", {"m": UnitDefinition((0, 1, 0, 0, 0, 0, 0, 0))}, "m, not rad", None),
     ("rad", "deg", {}, "'deg' has no BaseUnit to compare it with 'rad'", None),
     ("deg", "rad", {"rad": RAD}, "'deg' has no BaseUnit to compare 'rad' with", None),
@@ -114,9 +114,9 @@ def test_the_fmi3_twins_interfaces_are_their_fmi2_originals_and_match_the_ssd(ss
     structure = ssp.load(ssp_path)
     try:
         for interface in (fmi2, fmi3):
-            mismatches, missing, kept = match_component(structure.components[component], {}, interface,
-                                                        ssd_units(structure.folder / "SystemStructure.ssd"), "x.fmu")
-            assert (mismatches, missing, kept) == ([], [], structure.components[component].connectors)
+            matched = match_component(structure.components[component], {}, interface,
+                                      ssd_units(structure.folder / "SystemStructure.ssd"), "x.fmu")
+            assert matched == ([], [], structure.components[component].connectors, [])
     finally:
         structure.close()
 
@@ -180,9 +180,8 @@ def test_mismatched_connectors_are_refused_whatever_replace_missing_says(ssp_pat
                    _replace('name="command"', 'name="cmd"'))
     with pytest.raises(ReplacementError) as refused:
         simulate(ssp_path, replace={"controller": bad}, replace_missing="warn", stop_time=1.0)
+    # no unit on the measurement is taken as the SSD's rad (test_a_pythonfmu_controller_without_units_...)
     assert str(refused.value).splitlines() == [
-        "Bad.fmu: connector 'controller.measurement' (connected to sensor.measurement): the SSD wants an input "
-        "Real in 'rad', the FMU has an input Real (no unit)",
         "Bad.fmu: connector 'controller.command' (connected to table.command): the SSD wants an output Real in 'm', "
         "the FMU has no variable 'command' (did you mean 'command_limit', 'cmd'?)",
         "Bad.fmu: connector 'controller.integral': the SSD wants an output Real in 'rad.s', the FMU has an output "
@@ -260,7 +259,7 @@ def test_a_wrong_causality_or_type_is_one_line(ssp_path, my_controller, tmp_path
     bad = _variant(my_controller, tmp_path, "Typed.fmu",
                    _replace('name="integral"', 'name="integral_"'), _replace('name="limited"', 'name="integral"'))
     with pytest.raises(ReplacementError, match=r"^Typed.fmu: connector 'controller.integral': the SSD wants an "
-                                               r"output Real in 'rad.s', the FMU has an output Boolean \(no unit\)$"):
+                                               r"output Real in 'rad.s', the FMU has an output Boolean$"):
         simulate(ssp_path, replace={"controller": bad}, replace_missing="warn", stop_time=1.0)
 
 
@@ -463,3 +462,74 @@ def test_events_are_the_ssds_boolean_connectors_as_for_the_original(ssp_path, my
                             parameters={"table.travel_limit": 1e-4, "controller.command_limit": 1.5e-4})
     assert result["controller.limited"].any()
     assert {event.variable for event in result.events} == {"table.saturated"}
+
+
+# a user's FMU written with pythonfmu, whose Real has no unit
+
+PCONTROLLER = '''
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+
+
+class PController(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.measurement, self.command, self.kp = 0.0, 0.0, 0.45
+        self.register_variable(Real("measurement", causality=Fmi2Causality.input))
+        self.register_variable(Real("command", causality=Fmi2Causality.output, initial=Fmi2Initial.exact))
+        self.register_variable(Real("kp", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
+
+    def do_step(self, current_time, step_size):
+        self.command = -self.kp * self.measurement
+        return True
+'''
+
+UNITLESS = ["controller.measurement has no unit in PController.fmu; taken as the SSD's rad, unconverted",
+            "controller.command has no unit in PController.fmu; taken as the SSD's m, unconverted"]
+
+
+@pytest.fixture(scope="module")
+def pcontroller(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+
+    folder = tmp_path_factory.mktemp("pcontroller")
+    (folder / "pcontroller.py").write_text(PCONTROLLER)
+    path = Path(FmuBuilder.build_FMU(folder / "pcontroller.py", dest=folder))
+    assert all(v.unit is None for v in read_model_description(str(path)).modelVariables)  # what pythonfmu writes
+    return path
+
+
+def test_a_pythonfmu_controller_without_units_runs_closed_loop_in_the_ssds_units_warned_once(ssp_path, pcontroller):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = simulate(ssp_path, replace={"controller": pcontroller}, replace_missing="warn", stop_time=20.0)
+    warned = [str(w.message) for w in caught if issubclass(w.category, CosimWarning)]
+    assert [line for line in warned if "has no unit" in line] == UNITLESS  # one line each, once
+    assert [r.message for r in result.log if r.category == "replacement"][:2] == UNITLESS
+    # unconverted: the law replayed on the recorded rad gives the recorded m, the command held from the next step
+    measurement, command = result.data["sensor.measurement"], result.data["controller.command"]
+    assert np.array_equal(command[1:], -0.45 * measurement[:-1])
+    assert np.abs(result.data["table.position"][-1] - command[-1]) < 2.6e-6 and np.abs(measurement).max() > 1e-6
+
+
+def test_a_pythonfmu_controller_with_a_wrong_declared_unit_is_still_refused(ssp_path, pcontroller, tmp_path):
+    wrong = tmp_path / "PController.fmu"
+    wrong.write_bytes(_fmu_with(pcontroller.read_bytes(), lambda text: _replace(
+        "<LogCategories>", '<UnitDefinitions><Unit name="s"><BaseUnit s="1"/></Unit></UnitDefinitions><LogCategories>')(
+        _replace('causality="input">\n\t\t\t<Real start="0"/>', 'causality="input">\n\t\t\t<Real unit="s" start="0"/>')(
+            text)), keep_guid=True))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(ReplacementError) as refused:
+            simulate(ssp_path, replace={"controller": wrong}, replace_missing="warn", stop_time=1.0)
+    assert str(refused.value).splitlines() == [
+        "PController.fmu: connector 'controller.measurement' (connected to sensor.measurement): the SSD wants an "
+        "input Real in 'rad', the FMU has an input Real in 's' (s, not rad)"]
+    assert not [w for w in caught if issubclass(w.category, CosimWarning)]  # nothing warned of a refused FMU
+
+
+def test_the_cli_warns_of_a_unitless_connector_once_in_one_line(ssp_path, pcontroller, tmp_path, capsys):
+    assert cli.main(["run", str(ssp_path), "--stop-time", "2", "--out", str(tmp_path / "out"), "--no-plot",
+                     "--replace", f"controller={pcontroller}", "--replace-missing", "warn"]) == 0
+    error = capsys.readouterr().err.splitlines()
+    assert [line for line in error if "has no unit" in line] == [f"tethered-pointing: warning: {line}"
+                                                                 for line in UNITLESS]
