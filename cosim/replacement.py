@@ -191,7 +191,8 @@ def replace_components(structure: SystemStructure, replacements: Sequence[Tuple[
                 connected[connection.start_connector] = f"{connection.end_element}.{connection.end_connector}"
             if connection.end_element == name:
                 connected[connection.end_connector] = f"{connection.start_element}.{connection.start_connector}"
-        mismatches, lacking, kept, unitless = match_component(structure.components[name], connected, interface, units, fmu)
+        mismatches, lacking, kept, unitless = match_component(structure.components[name], connected, interface, units,
+                                                              fmu)
         dropped = []
         for parameter, (_, _, unit, origin) in bound.items():
             component, _, variable = parameter.partition(".")
