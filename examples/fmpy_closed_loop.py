@@ -1,7 +1,7 @@
 """The four FMUs of the tethered-pointing SSP in a closed loop, with fmpy alone (no import of this project).
 
-    tethered-pointing build --out build
-    python examples/fmpy_closed_loop.py build/ssp/tethered_pointing.ssp [STOP_TIME]
+    tethered-pointing build --out out
+    python examples/fmpy_closed_loop.py out/ssp/tethered_pointing.ssp [STOP_TIME]
 
 The same initialization and stepping order as ``tethered-pointing run`` (its Gauss-Seidel
 algorithm), so the result equals the master's bit for bit:
@@ -30,6 +30,8 @@ SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
 ORDER = ("controller", "table", "vehicle", "sensor")
 STEP = 0.05
+SETTLED = 100.0  # s: the rms is taken after the initial transient
+USAGE = "usage: python examples/fmpy_closed_loop.py SSP_FILE [STOP_TIME (s, > 100, default 500)]"
 
 
 def _parameters(folder: Path, ssd: ET.Element) -> dict:
@@ -118,9 +120,27 @@ def run(ssp_path, stop_time: float = 500.0) -> np.ndarray:
     return np.array(rows, dtype=[("time", float), ("vehicle.attitude", float), ("controller.command", float)])
 
 
-if __name__ == "__main__":
-    result = run(sys.argv[1], float(sys.argv[2]) if len(sys.argv) > 2 else 500.0)
-    settled = result["vehicle.attitude"][result["time"] > 100.0]
+def main(argv) -> int:
+    """The command line: the final attitude and the rms after SETTLED s, or a usage line and 2."""
+    if len(argv) not in (1, 2):
+        print(USAGE, file=sys.stderr)
+        return 2
+    try:
+        stop_time = float(argv[1]) if len(argv) > 1 else 500.0
+    except ValueError:
+        print(f"{USAGE}\nSTOP_TIME must be a number of seconds, not {argv[1]!r}", file=sys.stderr)
+        return 2
+    if not stop_time > SETTLED:
+        print(f"{USAGE}\nSTOP_TIME {stop_time:g} s is too short for the rms window, which starts at {SETTLED:g} s",
+              file=sys.stderr)
+        return 2
+    result = run(argv[0], stop_time)
+    settled = result["vehicle.attitude"][result["time"] > SETTLED]
     arcsec = np.pi / 648000
     print(f"attitude at {result['time'][-1]:g} s: {result['vehicle.attitude'][-1] / arcsec:.4f} arcsec; "
-          f"true-attitude rms after 100 s: {np.sqrt(np.mean(settled ** 2)) / arcsec:.4f} arcsec")
+          f"true-attitude rms after {SETTLED:g} s: {np.sqrt(np.mean(settled ** 2)) / arcsec:.4f} arcsec")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

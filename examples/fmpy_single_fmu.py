@@ -1,7 +1,7 @@
 """One FMU alone with fmpy's simulate_fmu and an input signal (no import of this project).
 
-    tethered-pointing build --out build
-    python examples/fmpy_single_fmu.py build/fmus/AirBearingVehicle.fmu
+    tethered-pointing build --out out
+    python examples/fmpy_single_fmu.py out/fmus/AirBearingVehicle.fmu
 
 The AirBearingVehicle, open loop from its start values (80 arcsec, mass center 0.6 mm off), with
 its attach point stepped from 0 to 0.1 mm at t = 1 s: the tether tension F acts about the mass
@@ -23,7 +23,7 @@ def run(fmu_path, stop_time=20.0):
 
 
 if __name__ == "__main__":
-    result = run(sys.argv[1] if len(sys.argv) > 1 else "build/fmus/AirBearingVehicle.fmu")
+    result = run(sys.argv[1] if len(sys.argv) > 1 else "out/fmus/AirBearingVehicle.fmu")
     for row in result[::40]:
         print(f"t = {row['time']:5.1f} s  attitude = {row['attitude'] * 648000 / np.pi:9.3f} arcsec  "
               f"torque = {row['torque']:.3e} N.m  tension = {row['tension']:.4f} N")
