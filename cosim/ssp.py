@@ -329,6 +329,10 @@ def load(path) -> SystemStructure:
         unpacked = extract_archive(path, folder)
         ssd = folder / "SystemStructure.ssd"
         if not ssd.is_file():
+            if (folder / "modelDescription.xml").is_file():  # the likeliest mix-up: an FMU where a system goes
+                raise CosimError(f"{path.name}: an FMU, not an SSP: a run takes an SSP file or a built system's "
+                                 "name (tethered_pointing, kite_orbit); an FMU is checked with "
+                                 "`tethered-pointing validate` or `tethered-pointing info`")
             raise CosimError(f"{path.name}: no SystemStructure.ssd in the archive")
         try:
             name, components, connections, system_bindings, experiment, version = read_ssd(ssd)

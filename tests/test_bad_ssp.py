@@ -75,6 +75,17 @@ def test_not_a_zip_is_refused(tmp_path, capsys):
     _refused(capsys, path, "x.ssp: not a zip archive")
 
 
+def test_an_fmu_given_to_run_is_named_as_an_fmu_with_the_commands_that_take_one(tmp_path, capsys):
+    """A newcomer's ``run X.fmu``: what run takes, and which commands check an FMU (not 'no SystemStructure.ssd')."""
+    path = _write_zip(tmp_path / "X.fmu", {"modelDescription.xml": b"<fmiModelDescription/>"})
+    error = _refused(capsys, path, "X.fmu: an FMU, not an SSP: a run takes an SSP file or a built system's name")
+    assert "`tethered-pointing validate` or `tethered-pointing info`" in error
+
+
+def test_a_zip_with_neither_an_ssd_nor_a_model_description_is_refused(tmp_path, capsys):
+    _refused(capsys, _write_zip(tmp_path / "x.ssp", {"readme.txt": b"x"}), "x.ssp: no SystemStructure.ssd in the archive")
+
+
 @pytest.mark.parametrize("member", ["../evil.txt", "/tmp/evil.txt", "a/../../evil.txt", "C:evil.txt"])
 def test_members_outside_the_folder_are_refused_and_never_written(ssp_path, tmp_path, capsys, member):
     path = _ssp_with(ssp_path, tmp_path, extra={member: b"x"})
