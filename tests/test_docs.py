@@ -277,8 +277,16 @@ def test_the_build_the_docs_describe_is_the_builds(ssp_path):
     assert started.count("four ``.ssp`` files") == 2 and len(list(ssp_path.parent.glob("*.ssp"))) == 4
     assert len(list(ssp_path.parent.glob("*_fmi3.ssp"))) == 2
     assert "arcsec and mm as display units" not in README and "display units, arcsec, mm and others" in README
-    extras = (ROOT / "pyproject.toml").read_text().split("[project.optional-dependencies]")[1].split("\n[")[0]
-    assert extras.lstrip().startswith("test = [") and '"sphinx' in extras and 'with Sphinx from\n  `pip install -e ".[test]"`' in README
+    # building the manual needs Sphinx beside the installed package, not the whole test extra (its docs/conf.py and
+    # generated.py import only the package's own modules): the README and the manual's front page say so
+    assert "`pip install sphinx`, with the package installed, is all it needs" in README
+    index = (ROOT / "docs" / "index.rst").read_text(encoding="utf-8")
+    assert "``pip install sphinx`` beside the installed package is all it needs" in index
+    for module in ("conf.py", "generated.py"):
+        imported = re.findall(r"^\s*(?:from|import) (\w+)", (ROOT / "docs" / module).read_text(), re.MULTILINE)
+        assert set(imported) <= {"__future__", "argparse", "json", "re", "sys", "pathlib", "typing", "generated",
+                                 "cosim", "cosim_campaign", "cosim_build", "cosim_experiments", "cosim_tools",
+                                 "cosim_cli", "plant_fmu"}, module
     assert len(README.split()) < 1200
 
 
