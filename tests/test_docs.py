@@ -270,6 +270,17 @@ def test_what_the_docs_host_blocks_write_in_the_checkout_is_ignored_by_git(page)
         assert checked.returncode == 0, f"{page}: {name} is not in .gitignore"
 
 
+def test_the_docs_build_into_out_not_into_setuptools_build_folder():
+    # `tethered-pointing build --out build` mixed the FMUs with the build/ that `pip install .` leaves in a checkout
+    pages = {"README.md": README, **{path.name: path.read_text(encoding="utf-8")
+                                     for path in sorted((ROOT / "docs").glob("*.rst"))},
+             **{path.name: path.read_text(encoding="utf-8") for path in sorted((ROOT / "examples").glob("*.py"))}}
+    for name, text in pages.items():
+        assert not re.search(r"--out build\b|(?<![\w.-])build/(?:fmus|ssp)", text), name
+    assert "tethered-pointing build --out out" in README
+    assert "out/ssp/tethered_pointing.ssp" in README and "out/fmus/AirBearingVehicle.fmu" in README
+
+
 def test_the_build_the_docs_describe_is_the_builds(ssp_path):
     # "the two systems" while the build writes four .ssp files (their SSP 2.0 twins); "arcsec and mm as display
     # units" while the FMUs declare deg, mrad and um too; a Sphinx command without saying where Sphinx comes from

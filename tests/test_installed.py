@@ -147,3 +147,5 @@ def test_every_command_of_the_readme_and_the_getting_started_page_works_after_pi
     assert completed.returncode == 0, completed.stderr[-2000:]
     assert (clone / "results" / "tethered_pointing-fine_pointing.csv").is_file()
     assert (clone / "results" / "kite" / "kite_orbit-inertial.csv").is_file()
+    # `build --out out`: the docs' build folder, apart from the build/ that setuptools leaves after pip install .
+    assert (clone / "out" / "ssp" / "tethered_pointing.ssp").is_file() and not (clone / "build" / "ssp").exists()

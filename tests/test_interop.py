@@ -334,11 +334,11 @@ def _docs_blocks():
 @pytest.mark.slow
 def test_the_docs_commands_for_other_tools_run(built, tmp_path):
     fmus, ssp_file = built
-    (tmp_path / "build" / "fmus").mkdir(parents=True)
+    (tmp_path / "out" / "fmus").mkdir(parents=True)
     for path in fmus:
-        shutil.copy(path, tmp_path / "build" / "fmus")
-    (tmp_path / "build" / "ssp").mkdir()
-    shutil.copy(ssp_file, tmp_path / "build" / "ssp" / "tethered_pointing.ssp")
+        shutil.copy(path, tmp_path / "out" / "fmus")
+    (tmp_path / "out" / "ssp").mkdir()
+    shutil.copy(ssp_file, tmp_path / "out" / "ssp" / "tethered_pointing.ssp")
     (tmp_path / "tests" / "c_host").mkdir(parents=True)
     shutil.copy(HOST_SOURCE, tmp_path / "tests" / "c_host")
     (tmp_path / "cosim_tools").mkdir()
