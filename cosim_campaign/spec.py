@@ -35,7 +35,8 @@ DISTRIBUTIONS = {"normal": ("mean", "std"), "uniform": ("low", "high"), "choice"
 
 #: The keys of a campaign file's ``[campaign]`` table, with what each means (the docs' campaign-file reference).
 CAMPAIGN_KEYS = {
-    "name": "the campaign's name in its outputs (default: the file's name without .toml)",
+    "name": "the campaign's name in its outputs and its default output folder results/NAME (default: the file's "
+            "name without .toml)",
     "ssp": "the system: a path to an .ssp relative to the file, or a built system's name (tethered_pointing, "
            "kite_orbit); default: the project's own system, built first",
     "parameter_set": "a parameter set (.ssv) of the SSP instead of the SSD's default set",
@@ -295,13 +296,16 @@ def load_campaign(path) -> Campaign:
     if replace_missing not in MISSING_POLICIES:
         _fail(here, f"'replace_missing' must be {' or '.join(MISSING_POLICIES)}, got {replace_missing!r}")
     ssp_text = text("ssp")
+    name = text("name", path.stem)
+    if "name" in settings and (not name or name in (".", "..") or any(c in name for c in "/\\\0")):
+        _fail(here, f"'name' must be a plain name, without a folder (it names the output results/NAME), got {name!r}")
     return Campaign(
-        name=text("name", path.stem), source=path,
+        name=name, source=path,
         ssp_path=None if ssp_text is None else Path(ssp_text) if systems.is_name(ssp_text) else (folder / ssp_text).resolve(),
         parameter_set=text("parameter_set"), stop_time=_number_setting(settings, "stop_time", here),
         step_size=_number_setting(settings, "step_size", here), algorithm=algorithm, runs=runs, seed=seed,
         seed_parameters=tuple(seeds), metrics=tuple(metrics),
-        output=(folder / text("output", f"results/{path.stem}")).resolve(),
+        output=(folder / text("output", f"results/{name}")).resolve(),
         parameters=parameters, grid=grid, distributions=distributions, requirement=requirement,
         replace=tuple((name, (folder / fmu).resolve()) for name, fmu in replacements.items()),
         replace_missing=replace_missing)

@@ -4,6 +4,8 @@ import json
 import pytest
 
 import cosim_campaign as campaign
+from cosim.errors import CosimError
+from cosim_campaign.spec import CAMPAIGN_KEYS
 
 from cli_checks import CAMPAIGN, _cli
 
@@ -100,3 +102,21 @@ def test_a_campaign_whose_runs_failed_ends_with_a_summary_line_and_status_1(ssp_
     record = json.loads((here / "out" / campaign.JOURNAL).read_text().splitlines()[0])
     assert record["attempts"] == 2 and record["error"].startswith(
         "controller: doStep failed at t = 35.7 s: command would be inf m")
+
+
+@pytest.mark.parametrize("name_line, folder", [('name = "noise_sweep"\n', "noise_sweep"), ("", "noise")])
+def test_the_default_output_is_results_and_the_campaigns_name(tmp_path, name_line, folder):
+    """The reference's ``results/NAME``: NAME is the ``name`` key (it wrote ``results/noise``, the file's stem)."""
+    path = tmp_path / "noise.toml"
+    path.write_text(f"[campaign]\n{name_line}seed = 1\nmetrics = [\"noise_rms_0_2\"]\n")
+    loaded = campaign.load_campaign(path)
+    assert loaded.output == tmp_path / "results" / folder and loaded.name == folder
+    assert "default output folder results/NAME" in CAMPAIGN_KEYS["name"]
+
+
+@pytest.mark.parametrize("name", ["a/b", "..", "", "a\\\\b"])
+def test_a_name_that_is_not_a_plain_folder_name_is_refused(tmp_path, name):
+    path = tmp_path / "c.toml"
+    path.write_text(f"[campaign]\nname = \"{name}\"\nseed = 1\nmetrics = [\"noise_rms_0_2\"]\n")
+    with pytest.raises(CosimError, match=r"c\.toml \[campaign\]: 'name' must be a plain name, without a folder"):
+        campaign.load_campaign(path)
