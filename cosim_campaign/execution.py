@@ -29,6 +29,9 @@ class RunOutcome:
     wall_time: float
     failure: Dict[str, object] = field(default_factory=dict)  # an FMU failure's fields (FmuError.fields)
     step_time: float = math.nan  # of the run's stepping loop alone [s]; NaN when it failed
+    # (category, message) of what the run warned: a worker's stderr would show each with its source line, the
+    # campaign's process warns them again, where the command line shows each message once in one line
+    warned: Tuple[Tuple[type, str], ...] = ()
 
 
 _worker_files: Dict[str, Path] = {}
@@ -76,14 +79,15 @@ def execute_run(ssp_bytes: bytes, spec: RunSpec) -> RunOutcome:
     started = wallclock.perf_counter()
     path = ssp_file(ssp_bytes)
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("ignore", CosimWarning)  # the campaign showed them once, before its runs
             # the worker's FMU instances, reset between runs: the same results as new ones, without their setup
             result = shared_session(path).simulate(spec.options)
-        sample_period = float(result.parameters.get(SAMPLE_PERIOD, 0.5))
-        metrics = compute_metrics(result.data, sample_period, spec.metrics)
+            sample_period = float(result.parameters.get(SAMPLE_PERIOD, 0.5))
+            metrics = compute_metrics(result.data, sample_period, spec.metrics)
         return RunOutcome(spec.key, "ok", "", metrics, wallclock.perf_counter() - started,
-                          step_time=result.step_time)
+                          step_time=result.step_time,
+                          warned=tuple((w.category, str(w.message)) for w in caught))
     except Exception as error:  # an FMU failure belongs in the table, the campaign goes on
         failure = error.fields() if isinstance(error, FmuError) else {}
         return RunOutcome(spec.key, "failed", one_line(error, path), {}, wallclock.perf_counter() - started, failure)

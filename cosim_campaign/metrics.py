@@ -45,15 +45,26 @@ def metric_unit(metric: str) -> Optional[str]:
 
 
 def compute_metrics(data: np.ndarray, sample_period: float, names: Sequence[str]) -> Dict[str, float]:
-    """The named metrics of a recorded run; a metric whose time window lies past the run's end is NaN."""
+    """The named metrics of a recorded run; a metric whose time window lies past the run's end is NaN.
+
+    One :class:`cosim_metrics.pointing.ShortRunWarning` names the metrics of
+    ``names`` that are NaN so; the others Fig. 9's set computes along with them
+    are nobody's concern.
+    """
     values: Dict[str, float] = {}
     windows = {_window(name)[1:] for name in names if name not in RUN_METRICS}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # the mean of an empty window
+        warnings.simplefilter("ignore", pointing.ShortRunWarning)  # of every metric of Fig. 9: said below, for names
         if any(name in RUN_METRICS for name in names):
             values.update(pointing.fine_pointing_metrics(data, sample_period))
         for start, stop in sorted(windows):
             values.update(pointing.window_metrics(data, start, stop, sample_period))
+    end_time = float(data["time"][-1])
+    short = pointing.too_short(names, end_time)
+    if short:
+        warnings.warn(f"the run ends at {end_time:g} s, before the window of {', '.join(n for n, _ in short)} (NaN)",
+                      pointing.ShortRunWarning, stacklevel=2)
     return {name: float(values[_produced(name)]) for name in names}
 
 

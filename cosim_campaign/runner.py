@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import sys
 import time as wallclock
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List
@@ -103,6 +104,8 @@ def _run(campaign: Campaign, ssp_bytes: bytes, specs: List[RunSpec], backend, pr
         bar = tqdm(total=len(todo), unit="run", desc=campaign.name, dynamic_ncols=True)
 
     def handle(spec: RunSpec, outcome: RunOutcome) -> bool:
+        for category, message in outcome.warned:  # a worker's warnings, here where the caller's filters are
+            warnings.warn(message, category, stacklevel=2)
         attempts[spec.key] = attempts.get(spec.key, 0) + 1
         if outcome.status != "ok" and attempts[spec.key] == 1:
             first_errors[spec.key] = outcome.error

@@ -20,13 +20,16 @@ from cosim import __version__, interruption, outputs
 from cosim.errors import CosimError, CosimOSError, CosimWarning, Interrupted, quoted
 from cosim.limits import MAX_RUNS, MAX_STEPS
 from cosim.replacement import MISSING_POLICIES
+from cosim_metrics.pointing import ShortRunWarning
 
 from .batch import DEFAULT_REPORTS, bench_command, campaign_command, reproduce_command
 from .building import built, extras, system
 from .comparison import run_name, run_system, verdict
-from .streams import PipeSafe, show_warning, stdout_closed, undecodable_argument
+from .streams import PipeSafe, stdout_closed, undecodable_argument, warning_printer
 from . import PROG
 
+#: The warning categories of our own packages: every one is shown as ``tethered-pointing: warning: ...``.
+OUR_WARNINGS = (CosimWarning, ShortRunWarning)
 DESCRIPTION = "The tethered-satellite pointing testbed: FMUs, an SSP and a co-simulation master."
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 
@@ -157,7 +160,8 @@ def _run(arguments, options, name: str, out: Path, session, identity, bar) -> No
           f"(step {result.step_size:g} s, {result.algorithm}); results in {result.output}, their units in "
           f"{units_path(result.output).name}")
     for record in result.log:
-        if record.status in ("WARNING", "ERROR", "FATAL", "EVENT"):
+        # a replacement's left-out parameters (category "replacement") were warned before the run, once is enough
+        if record.status in ("WARNING", "ERROR", "FATAL", "EVENT") and record.category != "replacement":
             print(f"  [{record.status}] {record.component}: {record.message}")
     if options.outputs is not None or options.output_interval is not None:
         print(f"\n{name}: the comparison with the paper and the figure need every output at every step; left out")
@@ -363,8 +367,9 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     try:
         with interruption.raise_on_signals(), warnings.catch_warnings():
-            warnings.simplefilter("always", CosimWarning)
-            warnings.showwarning = show_warning
+            for category in OUR_WARNINGS:  # each shown once by the printer, not once per place that warns
+                warnings.simplefilter("always", category)
+            warnings.showwarning = warning_printer()
             undecodable = undecodable_argument(argv)
             if undecodable:
                 print(f"{PROG}: error: argument {quoted(undecodable)} is not valid UTF-8; give names in UTF-8",

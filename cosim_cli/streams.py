@@ -7,7 +7,7 @@ import sys
 from cosim.errors import CosimOSError
 from . import PROG
 
-__all__ = ["PipeSafe", "stdout_closed", "undecodable_argument", "show_warning"]
+__all__ = ["PipeSafe", "stdout_closed", "undecodable_argument", "warning_printer"]
 
 
 class PipeSafe:
@@ -72,6 +72,15 @@ def undecodable_argument(argv) -> str:
     return ""
 
 
-def show_warning(message, category, filename, lineno, file=None, line=None):
-    """``warnings.showwarning`` for the command line: ``tethered-pointing: warning: ...`` on stderr, one line."""
-    print(f"{PROG}: warning: {message}", file=sys.stderr)
+def warning_printer():
+    """A ``warnings.showwarning`` for one command: ``tethered-pointing: warning: ...`` on stderr, one line without
+    the source line, each distinct message once (a campaign's runs and a run's components repeat theirs)."""
+    shown = set()
+
+    def show_warning(message, category, filename, lineno, file=None, line=None):
+        text = str(message)
+        if text not in shown:
+            shown.add(text)
+            print(f"{PROG}: warning: {text}", file=sys.stderr)
+
+    return show_warning

@@ -323,3 +323,40 @@ def test_a_campaign_into_a_log_draws_no_progress_bar(tiny, capsys):
     cli.main(["campaign", str(tiny)])
     captured = capsys.readouterr()
     assert "\r" not in captured.err and "\r" not in captured.out and "it/s" not in captured.err
+
+
+class _WorkerWarning(UserWarning):
+    pass
+
+
+def warning_run(ssp_bytes, spec):
+    """A campaign run whose metrics warn, twice, in the worker process (as fine_pointing_metrics' did)."""
+    import warnings
+
+    from cosim_campaign import execution
+
+    def compute_metrics(*arguments):
+        warnings.warn("a metric's warning", _WorkerWarning)
+        warnings.warn("a metric's warning", _WorkerWarning)
+        return campaign.compute_metrics(*arguments)
+
+    execution.compute_metrics = compute_metrics  # this worker process's, not the test's
+    return execution.execute_run(ssp_bytes, spec)
+
+
+def test_a_workers_warnings_are_warned_again_in_the_campaigns_process(tmp_path, ssp_path):
+    """In the worker each was printed with its Python source line, beside the command line's one-line warnings."""
+    import warnings
+
+    from cli_checks import CAMPAIGN
+
+    path = tmp_path / "c.toml"
+    path.write_text(CAMPAIGN.format(ssp=ssp_path.as_posix()))
+    plan = campaign.load_campaign(path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", _WorkerWarning)
+        result = campaign.run_campaign(plan, plan.ssp_path, campaign.LocalBackend(1, task=warning_run),
+                                       progress=False, plots=False)
+    assert [row["status"] for row in result.table] == ["ok"]
+    assert [(w.category, str(w.message)) for w in caught if w.category is _WorkerWarning] == [
+        (_WorkerWarning, "a metric's warning")] * 2

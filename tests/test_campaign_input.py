@@ -1,11 +1,15 @@
 """Campaign input: a campaign file, its values and its journal checked before the first run, each refusal one line."""
 import json
+import math
+import warnings
 
+import numpy as np
 import pytest
 
 import cosim_campaign as campaign
 from cosim.errors import CosimError
 from cosim_campaign.spec import CAMPAIGN_KEYS
+from cosim_metrics import pointing
 
 from cli_checks import CAMPAIGN, _cli
 
@@ -120,3 +124,29 @@ def test_a_name_that_is_not_a_plain_folder_name_is_refused(tmp_path, name):
     path.write_text(f"[campaign]\nname = \"{name}\"\nseed = 1\nmetrics = [\"noise_rms_0_2\"]\n")
     with pytest.raises(CosimError, match=r"c\.toml \[campaign\]: 'name' must be a plain name, without a folder"):
         campaign.load_campaign(path)
+
+
+def _recorded(stop_time, step=0.05):
+    """A recorded run's columns, a decaying attitude and a little noise (what the metrics read, nothing more)."""
+    time = np.arange(round(stop_time / step) + 1) * step
+    data = np.zeros(len(time), dtype=[(name, float) for name in (
+        "time", "vehicle.attitude", "table.position", "controller.command", "controller.attitude_prior",
+        "controller.innovation", "controller.cm_estimate")])
+    data["time"] = time
+    data["vehicle.attitude"] = 1e-4 * np.exp(-time / 10.0) * np.cos(time)
+    data["controller.attitude_prior"] = data["vehicle.attitude"] + 1e-7 * np.sin(7.0 * time)
+    return data
+
+
+def test_metrics_warn_only_of_the_metrics_asked_for():
+    """A 200 s run asked for run-level metrics that end by then: Fig. 9's others (qbar_rms_20_500, psd_spike, ...)
+    are NaN in the set computed along, and were each named in a ShortRunWarning the user never asked about."""
+    data = _recorded(200.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning fails the test
+        metrics = campaign.compute_metrics(data, 0.5, ["peak_time", "qbar_rms_0_100"])
+    assert set(metrics) == {"peak_time", "qbar_rms_0_100"} and not any(map(math.isnan, metrics.values()))
+    with pytest.warns(pointing.ShortRunWarning) as caught:
+        metrics = campaign.compute_metrics(data, 0.5, ["peak_time", "qbar_rms_20_500"])
+    assert [str(w.message) for w in caught] == ["the run ends at 200 s, before the window of qbar_rms_20_500 (NaN)"]
+    assert math.isnan(metrics["qbar_rms_20_500"]) and not math.isnan(metrics["peak_time"])

@@ -138,3 +138,32 @@ def test_build_refuses_an_empty_cross_check_or_one_inside_out_before_it_builds(t
     error = capsys.readouterr().err
     assert error.startswith(f"tethered-pointing: error: {message.format(out=out)}") and error.count("\n") == 1
     assert not out.exists()
+
+
+def test_every_warning_of_ours_is_one_line_once_per_message(monkeypatch, capsys):
+    """A campaign printed ShortRunWarning 9 times, each with its Python source line; a CosimWarning was one line."""
+    import argparse
+    import warnings
+
+    from cosim.errors import CosimWarning
+    from cosim_metrics.pointing import ShortRunWarning
+
+    def action(arguments):
+        for _ in range(3):  # the same message from one place, then from another
+            warnings.warn("the run ends at 200 s, before the window of qbar_rms_20_500 (NaN)", ShortRunWarning)
+            warnings.warn("MyController.fmu: parameter 'x'; left out", CosimWarning)
+        warnings.warn("the run ends at 200 s, before the window of qbar_rms_20_500 (NaN)", ShortRunWarning)
+        return 0
+
+    def parser():
+        commands = argparse.ArgumentParser()
+        commands.set_defaults(action=action)
+        return commands
+
+    monkeypatch.setattr(cli, "parser", parser)
+    expected = ("tethered-pointing: warning: the run ends at 200 s, before the window of qbar_rms_20_500 (NaN)\n"
+                "tethered-pointing: warning: MyController.fmu: parameter 'x'; left out\n")
+    assert cli.main([]) == 0
+    assert capsys.readouterr().err == expected
+    assert cli.main([]) == 0  # once per command, not once per process
+    assert capsys.readouterr().err == expected

@@ -343,7 +343,12 @@ def test_the_cli_runs_with_replace_and_refuses_in_lines_naming_the_fmu(ssp_path,
     assert cli.main(arguments + ["--replace-missing", "warn"]) == 0
     captured = capsys.readouterr()
     assert "the comparison with the paper and the figure are of the paper's controller; left out" in captured.out
-    assert captured.out.count("[WARNING] controller: MyController.fmu: ") == len(LEFT_OUT)
+    # each left-out parameter once, as a warning before the run (it was printed again after it, as a log record)
+    warned = captured.err.splitlines()
+    assert len(warned) == len(set(warned)) == len(LEFT_OUT), captured.err
+    assert all(line.startswith("tethered-pointing: warning: MyController.fmu: ") and line.endswith("; left out")
+               for line in warned)
+    assert "MyController.fmu: " not in captured.out
     assert (tmp_path / "out" / "tethered_pointing-fine_pointing.csv").read_text().splitlines()[0].startswith("time,controller.command")
     assert cli.main(arguments[:-1] + ["controller", "--replace-missing", "warn"]) == 2
     assert "--replace 'controller': expected component=FMU" in capsys.readouterr().err
