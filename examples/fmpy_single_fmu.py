@@ -8,11 +8,14 @@ its attach point stepped from 0 to 0.1 mm at t = 1 s: the tether tension F acts 
 center with the arm r + c (Eq. 6), so the torque grows by F * 0.1 mm and the attitude runs away.
 """
 import sys
+from pathlib import Path
 
 import numpy as np
 from fmpy import simulate_fmu
 
 STEP = 1e-4  # m
+DEFAULT_FMU = "out/fmus/AirBearingVehicle.fmu"
+USAGE = f"usage: python examples/fmpy_single_fmu.py [FMU_FILE (default {DEFAULT_FMU})]"
 
 
 def run(fmu_path, stop_time=20.0):
@@ -22,8 +25,19 @@ def run(fmu_path, stop_time=20.0):
                         output=["attitude", "torque", "tension"])
 
 
-if __name__ == "__main__":
-    result = run(sys.argv[1] if len(sys.argv) > 1 else "out/fmus/AirBearingVehicle.fmu")
+def main(argv) -> int:
+    """The command line: the attitude, torque and tension every 2 s, or a usage line and 2."""
+    path = argv[0] if len(argv) == 1 else DEFAULT_FMU if not argv else None
+    if path is None or not Path(path).is_file():
+        missing = "" if path is None else f"\nno such FMU: {path} (tethered-pointing build --out out writes it)"
+        print(f"{USAGE}{missing}", file=sys.stderr)
+        return 2
+    result = run(path)
     for row in result[::40]:
         print(f"t = {row['time']:5.1f} s  attitude = {row['attitude'] * 648000 / np.pi:9.3f} arcsec  "
               f"torque = {row['torque']:.3e} N.m  tension = {row['tension']:.4f} N")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -34,3 +34,13 @@ def test_the_closed_loop_example_refuses_a_run_shorter_than_its_rms_window(stop)
 def test_the_closed_loop_example_refuses_a_stop_time_that_is_not_a_number():
     completed = _closed_loop("a.ssp", "long")
     assert completed.returncode == 2 and "STOP_TIME must be a number of seconds, not 'long'" in completed.stderr
+
+
+@pytest.mark.parametrize("arguments", [(), ("no_such.fmu",), ("a.fmu", "b.fmu")])
+def test_the_single_fmu_example_without_its_fmu_prints_its_usage(tmp_path, arguments):
+    completed = subprocess.run([sys.executable, str(ROOT / "examples" / "fmpy_single_fmu.py"), *arguments],
+                               capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert completed.returncode == 2 and "Traceback" not in completed.stderr
+    assert completed.stderr.startswith("usage: python examples/fmpy_single_fmu.py [FMU_FILE")
+    if len(arguments) < 2:
+        assert "no such FMU: " + (arguments[0] if arguments else "out/fmus/AirBearingVehicle.fmu") in completed.stderr
