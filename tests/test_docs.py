@@ -270,6 +270,17 @@ def test_what_the_docs_host_blocks_write_in_the_checkout_is_ignored_by_git(page)
         assert checked.returncode == 0, f"{page}: {name} is not in .gitignore"
 
 
+def test_the_docs_build_into_out_not_into_setuptools_build_folder():
+    # `tethered-pointing build --out build` mixed the FMUs with the build/ that `pip install .` leaves in a checkout
+    pages = {"README.md": README, **{path.name: path.read_text(encoding="utf-8")
+                                     for path in sorted((ROOT / "docs").glob("*.rst"))},
+             **{path.name: path.read_text(encoding="utf-8") for path in sorted((ROOT / "examples").glob("*.py"))}}
+    for name, text in pages.items():
+        assert not re.search(r"--out build\b|(?<![\w.-])build/(?:fmus|ssp)", text), name
+    assert "tethered-pointing build --out out" in README
+    assert "out/ssp/tethered_pointing.ssp" in README and "out/fmus/AirBearingVehicle.fmu" in README
+
+
 def test_the_build_the_docs_describe_is_the_builds(ssp_path):
     # "the two systems" while the build writes four .ssp files (their SSP 2.0 twins); "arcsec and mm as display
     # units" while the FMUs declare deg, mrad and um too; a Sphinx command without saying where Sphinx comes from
@@ -277,8 +288,16 @@ def test_the_build_the_docs_describe_is_the_builds(ssp_path):
     assert started.count("four ``.ssp`` files") == 2 and len(list(ssp_path.parent.glob("*.ssp"))) == 4
     assert len(list(ssp_path.parent.glob("*_fmi3.ssp"))) == 2
     assert "arcsec and mm as display units" not in README and "display units, arcsec, mm and others" in README
-    extras = (ROOT / "pyproject.toml").read_text().split("[project.optional-dependencies]")[1].split("\n[")[0]
-    assert extras.lstrip().startswith("test = [") and '"sphinx' in extras and 'with Sphinx from\n  `pip install -e ".[test]"`' in README
+    # building the manual needs Sphinx beside the installed package, not the whole test extra (its docs/conf.py and
+    # generated.py import only the package's own modules): the README and the manual's front page say so
+    assert "`pip install sphinx`, with the package installed, is all it needs" in README
+    index = (ROOT / "docs" / "index.rst").read_text(encoding="utf-8")
+    assert "``pip install sphinx`` beside the installed package is all it needs" in index
+    for module in ("conf.py", "generated.py"):
+        imported = re.findall(r"^\s*(?:from|import) (\w+)", (ROOT / "docs" / module).read_text(), re.MULTILINE)
+        assert set(imported) <= {"__future__", "argparse", "json", "re", "sys", "pathlib", "typing", "generated",
+                                 "cosim", "cosim_campaign", "cosim_build", "cosim_experiments", "cosim_tools",
+                                 "cosim_cli", "plant_fmu"}, module
     assert len(README.split()) < 1200
 
 
