@@ -237,7 +237,7 @@ def _modified_build(tmp_path) -> Path:
         shutil.copytree(ROOT / package, sources / package, ignore=shutil.ignore_patterns("__pycache__"))
     model = sources / "plant_fmu" / "autocollimator.py"
     text = model.read_text()
-    marker = "        self.measurement = self.detector_signal * self.parameters.dynamic_range"
+    marker = "        self.measurement = self.detector_signal * self._dynamic_range"
     assert text.count(marker) == 1
     model.write_text(text.replace(marker, marker.replace("= ", "= 1e-3 + ")))
     out = tmp_path / "modified"
