@@ -78,8 +78,10 @@ CASES: Dict[str, KiteCase] = {
 #: The tether's damping over its range and lumped lines of N segments, in both pointing modes (issue 27 item 2),
 #: each against the default line (CASES' runs) seed by seed: the same noise, so a difference is the line's.  The
 #: inertial runs end after the window.  A lumped line costs about 5 times the massless line's run, 25 times with
-#: 8 segments (their substeps, plant_fmu.lumped_tether): N = 4, whose first string modes are within 2 % of the
-#: taut string's, runs the seeds of the loss factors, N = 2 and 8 the first seed only.
+#: 8 segments (their substeps, plant_fmu.lumped_tether): N = 4 runs the seeds of the loss factors, N = 2 and 8
+#: the first seed only.  N = 4 models 3 string modes, about 2 %, 10 % and 21 % below the taut string's first
+#: three (the lumped chain's (2N/kπ) sin(kπ/2N)); N = 8 models 7, up to 39 mHz, where the continuous line has
+#: about 9 below the loop's 0.07 Hz: convergence in N near the loop's band is not shown.
 LUMPED_SEGMENTS = (2, 4, 8)
 SEEDED_SEGMENTS = 4
 TETHER_SEEDS = 3  # the first seeds of the campaign

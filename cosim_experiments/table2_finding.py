@@ -82,8 +82,10 @@ def actuator_text(campaign, move: float) -> str:
     text = (f"(a) The table's speed v and ramp t_a over a grid of {len(ACTUATOR_SPEEDS)} speeds "
             f"({min(ACTUATOR_SPEEDS):g}-{max(ACTUATOR_SPEEDS):g} in/s) and {len(ACTUATOR_RAMPS)} ramps "
             f"({min(ACTUATOR_RAMPS):g}-{max(ACTUATOR_RAMPS):g} s), seed 1 (`--set table.slew_speed=V --set "
-            f"table.acceleration_time=TA`). The paper names neither; its Fig. 12a moves 1.0 in within one "
-            f"{sample:g} s sample, which admits only tables with 1 in/v + t_a ≤ {sample:g} s: {len(allowed)} of the "
+            f"table.acceleration_time=TA`). The paper names neither; we read its Fig. 12a (a desired motion of 1.0 in "
+            f"'during one sample period') as a move that finishes within one sample, and the sample as T = "
+            f"{sample:g} s (F1's reading; the paper states neither), which admits only tables with 1 in/v + t_a ≤ "
+            f"{sample:g} s: {len(allowed)} of the "
             f"{len(grid)} grid points ({admitted}). On them q_bar is {span(allowed, 0)} at τ = 0 and "
             f"{span(allowed, 1)} at τ = {NOMINAL_TIME_CONSTANT:g} (paper {paper.TABLE2[0.0][0]} and "
             f"{paper.TABLE2[NOMINAL_TIME_CONSTANT][0]})")
@@ -103,7 +105,7 @@ def actuator_text(campaign, move: float) -> str:
     if neither:
         text += f"; at {', '.join(f'{v:g}' for v in neither)} in/s both designs lose it"
     outside = all(key not in allowed for key in zero_only)
-    verdict = ("within its text the hardware behaves like τ = 0 here, and Table 2's τ = 0 row needs another cause; "
+    verdict = ("on these readings the hardware behaves like τ = 0 here, and Table 2's τ = 0 row needs another cause; "
                "only a table far slower than Fig. 12a shows separates the two designs, and then by divergence"
                if ratio < 0.5 * paper_ratio and outside else "the table's speed and ramps could explain Table 2's τ = 0 row")
     return text + f". {steady}: {verdict}."

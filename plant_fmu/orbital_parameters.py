@@ -33,11 +33,12 @@ MAX_TETHER_SEGMENTS = 64  # a lumped line of more would take thousands of subste
 # energy stored) at the elastic mode.  Sources and uncertainty: dynamic mechanical analysis of oriented
 # polyethylene and aramid fibres at room temperature near 1 Hz gives tan(delta) of about 0.01-0.05 (UHMWPE lies
 # between its gamma and alpha relaxations; Ward and Sweeney, "Mechanical Properties of Solid Polymers", Wiley,
-# 3rd ed. 2013, ch. 5 and 9); a braid adds friction between its strands, which cyclic tests of fibre ropes put
-# at loss factors up to about 0.1; tether-dynamics studies take a Kelvin-Voigt line (Beletsky and Levin,
-# "Dynamics of Space Tether Systems", Adv. Astronaut. Sci. 83, 1993).  No measurement of a flown 0.75 mm
-# Spectra braid at 0.1 Hz and 0.4 N is known to us: 0.03 is a central value, the range 0.01-0.1 a factor of
-# three either way.  A viscous dashpot b matches it at the elastic mode: b = eta k / omega_e = eta sqrt(k m),
+# 3rd ed. 2013, ch. 5 and 9, for the polymers in general: the text gives no value for this line); a braid adds
+# friction between its strands, for which we have no source: the bound of about 0.1 is ours; tether-dynamics
+# studies take a Kelvin-Voigt line (Beletsky and Levin, "Dynamics of Space Tether Systems", Adv. Astronaut.
+# Sci. 83, 1993).  No measurement of a flown 0.75 mm Spectra braid at 0.1 Hz and 0.4 N is known to us, and the
+# temperature (an orbit's swing, which moves the relaxations) is not considered: 0.03 is a central value, the
+# range 0.01-0.1 a factor of three either way.  A viscous dashpot b matches it at the elastic mode: b = eta k / omega_e = eta sqrt(k m),
 # damping ratio eta / 2 (a hysteretic loss would not depend on the frequency; the model's b does).
 TETHER_LOSS_FACTOR = 0.03
 TETHER_LOSS_FACTOR_RANGE = (0.01, 0.1)
