@@ -35,12 +35,12 @@ from fmu_runtime.units import ARCSEC
 from plant_fmu import orbital_parameters, vehicle
 
 from .kite_metrics import COMPARISON_STOP, TRANSIENT, WINDOW, margins, run_metrics
-from .kite_window import ARM_CASE, REALISTIC_ARM, window_analysis
+from .kite_window import ARM_CASE, REALISTIC_ARM, tolerable_arm, window_analysis
 from .runs import Work, WorkOutcome, lost_work, run_work
 
 __all__ = ["SHARED", "KEPT_COLUMNS", "KiteCase", "CASES", "LUMPED_SEGMENTS", "SEEDED_SEGMENTS", "TETHER_SEEDS", "TETHER_STOPS",
            "TetherLine", "tether_lines", "tether_cases", "MARGIN_SEEDS", "MARGIN_CASES", "ACQUIRED",
-           "REALISTIC_ARM_CASE", "acquisition_cases", "run_case", "shared_fmu_digests", "orbit_numbers",
+           "REALISTIC_ARM_CASE", "acquisition_cases", "ARM_SWEEP", "LAG_WINDOW", "arm_cases", "arm_sweep", "run_case", "shared_fmu_digests", "orbit_numbers",
            "stiffness_ratio", "Summary", "summary", "run_beside", "run"]
 
 SHARED = ("StepperTable.fmu", "Autocollimator.fmu", "PointingController.fmu")
@@ -122,6 +122,34 @@ MARGIN_CASES = {f"margins/{mode}": KiteCase("kite", mode, (), TRANSIENT + 5 * WI
                                             mode.replace("_", "-") + " pointing") for mode in ("local_vertical", "inertial")}
 
 
+#: The attach arms of the noise-free sweep [m] (issue 27 review): the lag the integral action leaves on the ramp
+#: r = -c - a tan(psi), measured as the mean true attitude over :data:`LAG_WINDOW` less that of a = 0, against the
+#: linear estimate a n / K3 (which leaves out the mass-center estimator).  Over the window psi stays below 5.4°,
+#: so 1/cos²(psi) grows the lag by under 1 %; the 0.5 m line reaches its travel at 86 s, after it.
+ARM_SWEEP = (0.0, 0.002, 0.005, ARM_CASE, REALISTIC_ARM)
+LAG_WINDOW = (60.0, 80.0)  # s: the transient from 80 arcsec has decayed
+
+
+def arm_cases() -> Dict[str, "KiteCase"]:
+    """By key ``arm/<a>``: inertial pointing from psi = 0 without sensor noise, to the end of :data:`LAG_WINDOW`."""
+    return {f"arm/{arm!r}": KiteCase("kite", "inertial", (f"vehicle.attach_arm={arm!r}", "sensor.noise_rms=0.0"),
+                                     LAG_WINDOW[1], f"inertial pointing without noise, attach arm a = {arm:g} m")
+            for arm in ARM_SWEEP}
+
+
+def arm_sweep(runs: Dict[str, List[dict]], linear_lag_per_metre: float, noise_share: float) -> Dict[str, object]:
+    """The lag of each arm of :func:`arm_cases`' runs (``runs[key][0]["true_mean"]`` [arcsec]) less a = 0's,
+    beside the linear estimate (``linear_lag_per_metre`` [arcsec/m] times a), and the tolerable arm of
+    :func:`~cosim_experiments.kite_window.tolerable_arm` with the noise's share ``noise_share`` [arcsec]."""
+    means = {arm: runs[f"arm/{arm!r}"][0]["true_mean"] for arm in ARM_SWEEP}
+    arms = [arm for arm in ARM_SWEEP if arm > 0]
+    lags = [abs(means[arm] - means[0.0]) for arm in arms]
+    slope, tolerable = tolerable_arm(arms, lags, noise_share)
+    return {"arms": arms, "lags": lags, "estimates": [arm * linear_lag_per_metre for arm in arms],
+            "slope": slope, "estimate_slope": linear_lag_per_metre, "noise_share": noise_share,
+            "tolerable": tolerable}
+
+
 #: The cases of :func:`acquisition_cases`, without and with the schedule.
 ACQUIRED = ("inertial_acquired", "inertial_scheduled")
 
@@ -166,6 +194,9 @@ def run_case(system_path: str, key: str, case: KiteCase, seed: int, keep: bool) 
     period = float(result.parameters.get("controller.sample_period", 0.5))
     with np.errstate(all="ignore"):
         metrics = run_metrics(data, period, case.stop_time)
+    if key.startswith("arm/"):  # the mean over the lag window: the steady lag of a noise-free run
+        inside = (data["time"] >= LAG_WINDOW[0] - 1e-9) & (data["time"] <= LAG_WINDOW[1] + 1e-9)
+        metrics["true_mean"] = float(np.mean(data["vehicle.attitude"][inside])) / ARCSEC
     return key, seed, metrics, (np.array(data[list(KEPT_COLUMNS)]) if keep else None)
 
 
@@ -280,13 +311,14 @@ def run_beside(lab_ssp, seeds: Sequence[int], backend=None) -> Dict[str, object]
 
 def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Optional[int] = None,
         cases: Optional[Sequence[str]] = None, backend=None, tether: bool = True,
-        margin_seeds: int = MARGIN_SEEDS) -> Dict[str, object]:
+        margin_seeds: int = MARGIN_SEEDS, arms: bool = True) -> Dict[str, object]:
     """Run the KITE cases and the laboratory beside them over ``seeds``; everything the report needs.
 
     ``cases``: keys of :data:`CASES` and of :func:`acquisition_cases` (default: all).
     ``tether``: the tether campaign (:func:`tether_cases`, each line on the first of ``seeds``), whose metrics
     are ``result["tether"][key]``, one per seed.  ``margin_seeds``: the runs of :data:`MARGIN_CASES` (0: none),
-    summed up by :func:`~cosim_experiments.kite_metrics.margins` in ``result["margins"]``.
+    summed up by :func:`~cosim_experiments.kite_metrics.margins` in ``result["margins"]``.  ``arms``: the
+    noise-free sweep of :func:`arm_cases` (one run each), summed up by :func:`arm_sweep` in ``result["arm"]``.
 
     The runs go to a campaign backend (``backend``, or ``jobs`` local worker
     processes), as every run of ``tethered-pointing reproduce`` does, the longest first.
@@ -312,6 +344,7 @@ def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Op
     shared = {key: key.split("/", 1)[1] in cases and set(seeds) <= set(range(1, margin_seeds + 1))
               for key in MARGIN_CASES}
     extra = {**({key: (case, seeds[:count]) for key, (case, count) in tether_cases().items()} if tether else {}),
+             **({key: (case, seeds[:1]) for key, case in arm_cases().items()} if arms else {}),
              **{key: (case, [seed for seed in range(1, margin_seeds + 1) if not (shared[key] and seed in seeds)])
                 for key, case in MARGIN_CASES.items() if margin_seeds}}
     backend = backend or LocalBackend(jobs, task=run_work, on_lost=lost_work)
@@ -360,6 +393,10 @@ def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Op
             "paths": {"lab": lab_ssp.name, "kite": kite_ssp.name},
             "tether": {key: runs[key] for key in extra if key.startswith("tether/")},
             "margins": {mode: margins(found[mode], MARGIN_CASES[f"margins/{mode}"].stop_time) for mode in found},
+            # the noise's share: the co-simulated rms over inertial pointing's hold (else the design loop's)
+            "arm": arm_sweep(runs, analysis["travel"]["ramp_lag"] / ARM_CASE, (
+                statistics["inertial"]["true_rms_held"].mean if "inertial" in statistics
+                else analysis["nominal"]["true_rms"])) if arms else {},
             "seconds": seconds, "wall_time": wallclock.perf_counter() - started}
 
 

@@ -11,10 +11,13 @@ import numpy as np
 from controller_fmu.sampled import MAX_SCHEDULE_GAIN
 from plant_fmu.orbital_parameters import TETHER_LOSS_FACTOR, TETHER_LOSS_FACTOR_RANGE
 
-from .kite import ACQUIRED, REALISTIC_ARM_CASE, Summary, summary, tether_lines
-from .kite_metrics import FLIGHT_CLAIM, TRANSIENT
+from .kite import ACQUIRED, LAG_WINDOW, REALISTIC_ARM_CASE, Summary, summary, tether_lines
+from .kite_metrics import FLIGHT_CLAIM, TRANSIENT, WINDOW
 
-__all__ = ["comparison_rows", "report_lines"]
+__all__ = ["LOOP_BAND", "comparison_rows", "report_lines"]
+
+#: The loop's band [Hz]: the design loop's bandwidth, 0.072 Hz (report F1), rounded as the text gives it.
+LOOP_BAND = 0.07
 
 def _stat(result, key, metric) -> Optional[Summary]:
     return result["statistics"].get(key, {}).get(metric)
@@ -93,23 +96,44 @@ def _acquisition(result) -> List[str]:
             + _realistic_arm(result), ""]
 
 
+def _arm_lag(result) -> str:
+    """The noise-free sweep of the attach arm: the measured lag against the linear estimate, the tolerable arm."""
+    sweep = result.get("arm")
+    if not sweep:
+        return (f"; its linear estimate (a n)/K3 = {result['analysis']['travel']['ramp_lag']:.1f} arcsec at first "
+                "(no noise-free run measured it)")
+    errors = [estimate / lag - 1 for estimate, lag in zip(sweep["estimates"], sweep["lags"])]
+    measured = dict(zip(sweep["arms"], sweep["lags"]))
+    arm = result["analysis"]["travel"]["arm"]
+    return (f". Measured without noise (the mean true attitude over {LAG_WINDOW[0]:g}-{LAG_WINDOW[1]:g} s less that "
+            f"of a = 0; `--set sensor.noise_rms=0`), a = {', '.join(f'{a * 1e3:g}' for a in sweep['arms'])} mm "
+            f"lag by {', '.join(f'{lag:.3g}' for lag in sweep['lags'])} arcsec, {sweep['slope']:.0f} arcsec/m "
+            f"({measured.get(arm, math.nan):.1f} at a = {arm * 1e3:g} mm); the linear estimate (a n)/K3, "
+            f"{sweep['estimate_slope']:.0f} arcsec/m, is {-max(errors):.0%}-{-min(errors):.0%} low (it leaves out "
+            f"the mass-center estimator). With the noise's {sweep['noise_share']:.3f} arcsec (the hold's rms at "
+            f"a = 0) in quadrature, 1 arcsec rms at the window's start needs a ≤ {sweep['tolerable'] * 1e3:.1f} mm, "
+            "and as the lag grows as 1/cos²ψ any a > 0 shortens the window: inertial pointing needs a ≈ 0")
+
+
 def _realistic_arm(result) -> str:
     """The realistic attach arm: the table's travel, the linear lag of the ramp, and the run that shows the window."""
     analysis, n = result["analysis"], result["numbers"]["orbital_rate"]
-    realistic = analysis["realistic_travel"]
+    realistic, sweep = analysis["realistic_travel"], result.get("arm") or {}
     low, high = realistic["angles_deg"]
     text = (f"A realistic attach arm, a = {realistic['arm']:g} m: the zero-torque position −c − a tan ψ stays "
             f"within the ±{analysis['travel']['travel_limit'] * 1e3:.1f} mm travel only from ψ = {low:.1f}° to "
             f"{high:.1f}° ({math.radians(high - low) / n:.0f} s of travel, not of pointing), and moves there at "
             f"a n/cos²ψ ≥ {realistic['arm'] * n * 1e3:.2f} mm/s, which the integral action follows with a lag of "
-            f"(a n)/K3 = {realistic['ramp_lag']:.0f} arcsec (the linear estimate)")
+            + (f"{dict(zip(sweep['arms'], sweep['lags']))[realistic['arm']]:.0f} arcsec measured without noise "
+               if realistic["arm"] in sweep.get("arms", ()) else "")
+            + f"(the linear estimate (a n)/K3: {realistic['ramp_lag']:.0f} arcsec)")
     s = result["statistics"].get(REALISTIC_ARM_CASE)
     if s is not None:
         held = (f"holds 1 arcsec from {_seconds(s['held_from'])} to {_seconds(s['held_until'])} s"
                 if math.isfinite(s["held_from"].mean) else "holds 1 arcsec in none of its 50 s windows")
         text += (f". The run from ψ = 0 ({len(result['runs'][REALISTIC_ARM_CASE])} seeds, `--set "
                  f"vehicle.attach_arm={realistic['arm']:g}`) reaches the travel at {_seconds(s['saturated_at'])} s "
-                 f"with {_cell(s['true_rms_to_travel'])} arcsec rms from 20 s to there, and {held}")
+                 f"with {_cell(s['true_rms_to_travel'])} arcsec rms from 20 s to there, the steady lag, and {held}")
     return text + (f"; the schedule's 1/cos ψ differs from 1 by at most "
                    f"{1 / math.cos(math.radians(max(abs(low), high))) - 1:.1%} there.")
 
@@ -244,9 +268,8 @@ def report_lines(result, figure_path=None) -> List[str]:
                  f"; the run with a = {travel['arm'] * 1e3:g} mm reaches the travel at {_seconds(s['saturated_at'])} "
                  f"s, and never holds 1 arcsec ({_cell(s['true_rms_20_500'])} arcsec rms over 20-500 s): its "
                  f"zero-torque position is a ramp, −a·n/cos²ψ = {travel['arm'] * numbers['orbital_rate'] * 1e3:.3f} "
-                 "mm/s at first, which the controller's integral action follows with a lag of (a n/cos²ψ)/K3 = "
-                 f"{travel['ramp_lag']:.1f} arcsec at first, growing as 1/cos²ψ. Inertial pointing needs a ≈ 0 "
-                 f"(below about {travel['arm'] / travel['ramp_lag'] * 1e3:.0f} mm for a 1 arcsec lag)")) + "."))
+                 "mm/s at first, which the controller's integral action follows with a lag growing as 1/cos²ψ"))
+             + _arm_lag(result) + "."))
     lines += [text, ""] + _acquisition(result)
     if "inertial_turntable" in stats:
         s = stats["inertial_turntable"]
@@ -305,24 +328,34 @@ def _tether_lines(result) -> List[str]:
             changes["rms"] += [abs(r["true_rms_20_500"] - base["local_vertical"][s]["true_rms_20_500"])
                                for s, r in zip(seeds, local)]
             changes["end"] += [r["held_until"] - base["inertial"][s]["held_until"] for s, r in zip(seeds, inertial)]
-    spread = result["statistics"].get("inertial", {}).get("held_until")
-    spread = spread.spread if spread is not None else math.nan  # the hold's spread over the seeds
     rms, end = max(changes["rms"]), max(changes["end"], key=abs)
-    verdict = ("neither changes what holds 1 arcsec" if rms < 0.05 and abs(end) <= 2 * spread
+    # paired differences: the yardstick is the hold's resolution, one 50 s window, not the seeds' spread
+    verdict = ("at that resolution neither changes what holds 1 arcsec" if rms < 0.05 and abs(end) <= WINDOW
                else "the 1 arcsec result may depend on them")
     lumped = [label.split("= ")[1] for label in rows if label.startswith("lumped")]
+    p = result["numbers"]["parameters"]
+    most = max(int(n) for n in lumped) if lumped else 0
+    first = p.string_frequency(1)
+    # the lumped chain of N segments (fixed ends): f_k = f_1 (2N/(k pi)) k sin(k pi/(2N)), k = 1 .. N-1
+    highest = first * 2 * most / math.pi * math.sin((most - 1) * math.pi / (2 * most)) if most else math.nan
+    below = math.floor(LOOP_BAND / first)
     seconds = result.get("seconds", {}).get("tether", math.nan)
     return [f"**The tether's damping and mass.** The loss factor η (`--set vehicle.tether_damping=B`, B = η√(k m)) and "
             f"lumped lines of N = {', '.join(lumped)} segments (`--set vehicle.tether_segments=N`), each beside the "
-            f"default line on the same seeds (the same noise): the local-vertical rms changes by at most {rms:.3f} "
-            f"arcsec and the inertial hold's end by at most {end:+.0f} s (the default line's {len(seeds)} seeds spread "
-            f"by {spread:.0f} s): {verdict}. With a = 0 the lever r + c is held at zero, so the tension's ringing and "
-            "the string modes (from 7.7 mHz) reach the attitude only at second order. The damping is Kelvin-Voigt "
+            f"default line on the same seeds (the same noise; the table's seeds), as paired differences: the "
+            f"local-vertical rms changes by at most {rms:.3f} arcsec and the inertial hold's end by at most "
+            f"{end:+.0f} s, the hold's resolution being one {WINDOW:g} s window: {verdict}. With a = 0 the lever "
+            f"r + c is held at zero, so the tension's ringing and the string modes (from {first * 1e3:.1f} mHz) "
+            "reach the attitude only at second order. The lumped lines model N − 1 string modes, up to "
+            f"{highest * 1e3:.0f} mHz at N = {most}, where the continuous line has {below} below the loop's "
+            f"{LOOP_BAND:g} Hz: convergence in N near the loop's band is not shown. The damping is Kelvin-Voigt "
             "along the line (the stretch rate of each segment): it damps the 0.112 Hz elastic mode, not the lumped "
-            "line's transverse string modes, which ring undamped. Its loss factor is generic, not measured: "
-            f"{TETHER_LOSS_FACTOR:g} is a central value for oriented UHMWPE and aramid fibres (tan δ 0.01-0.05 near "
-            "1 Hz) with a braid's friction up to 0.1, and no measurement of this line at 0.1 Hz is known; hence the "
-            f"range {TETHER_LOSS_FACTOR_RANGE[0]:g}-{TETHER_LOSS_FACTOR_RANGE[1]:g} here, with 0 beside it. "
+            "line's transverse string modes, which ring undamped. Its loss factor is generic, not measured: the "
+            "cited text (Ward and Sweeney) gives tan δ 0.01-0.05 near 1 Hz for oriented UHMWPE and aramid fibres "
+            f"in general and no value for this line; {TETHER_LOSS_FACTOR:g} is a central value, the braid-friction "
+            "bound of 0.1 is ours, unsourced, the temperature is not considered, and no measurement of this line at "
+            f"0.1 Hz is known; hence the range {TETHER_LOSS_FACTOR_RANGE[0]:g}-{TETHER_LOSS_FACTOR_RANGE[1]:g} here, "
+            "with 0 beside it. "
             f"({sum(len(r) for row in rows.values() for r in row.values())} runs, {seconds:.0f} s of worker time.)",
             ""] + table + [""]
 
@@ -357,7 +390,8 @@ def _margins(result) -> List[str]:
     runs = result["runs"].get("inertial", [])
     if runs:  # the window test: its 1200 s runs cost 4 times as much, so the main case's seeds only
         ends = [run["held_until"] - result["analysis"]["requirement"]["time"] for run in runs]
-        text += (f" The window test, on the {len(runs)} seeds of inertial pointing above: the longest hold ends "
+        text += (f" The window test, on the {len(runs)} seeds of inertial pointing above only ({len(runs)}-seed "
+                 "ranges, not the requirement's margins over a campaign of draws): the longest hold ends "
                  f"{min(ends):+.0f} to {max(ends):+.0f} s from the design loop's "
                  f"{result['analysis']['requirement']['time']:.0f} s, with at most "
                  f"{max(run['true_rms_held'] for run in runs):.2f} arcsec rms over it.")

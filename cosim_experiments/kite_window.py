@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, Optional, Tuple
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 from scipy import linalg
@@ -23,7 +23,7 @@ from fmu_runtime.units import ARCSEC
 from plant_fmu import orbital_parameters
 
 __all__ = ["REQUIREMENT", "ARM_CASE", "REALISTIC_ARM", "ReducedArmLoop", "reduced_arm_loop", "window_analysis",
-           "travel_angles", "scheduled_angle"]
+           "travel_angles", "scheduled_angle", "tolerable_arm"]
 
 #: Inertial pointing is feasible while the true attitude rms of every window stays below this [arcsec].
 REQUIREMENT = 1.0
@@ -136,7 +136,8 @@ def window_analysis(parameters: orbital_parameters.OrbitalSubsatelliteParameters
             "nominal": dict(zip(("true_rms", "qbar_rms"), loop(1.0).noise_rms(noise_rms))),
             "travel": {"arm": ARM_CASE, "angle_deg": math.degrees(arm_angle), "time": arm_angle / n,
                        "travel_limit": travel_limit,
-                       # the integral action follows the ramp r = -c - a n t with a lag of (a n) / K3
+                       # the integral action follows the ramp r = -c - a n t with a lag of (a n) / K3, the
+                       # linear estimate: it leaves out the mass-center estimator (the co-simulation's lag, kite.py)
                        "ramp_lag": ARM_CASE * n / runtime.gains.K[2] / ARCSEC},
             "quarter_orbit": math.pi / 2.0 / n,
             # acquired at -psi_limit the window is symmetric; the schedule 1/cos(psi) keeps the loop's gain to its cap
@@ -158,6 +159,31 @@ def scheduled_angle(gain: float, maximum_gain: float) -> float:
     """The angle psi [rad] at which a loop whose command is scheduled by ``1/cos(psi)``, capped at
     ``maximum_gain``, falls to the loop gain ``gain`` (< 1): ``maximum_gain cos(psi) = gain``."""
     return math.acos(gain / maximum_gain)
+
+
+def tolerable_arm(arms: Sequence[float], lags: Sequence[float], noise_share: float,
+                  requirement: float = REQUIREMENT) -> Tuple[float, float]:
+    r"""The lag per metre of attach arm and the largest arm whose lag and noise keep the rms below ``requirement``.
+
+    The lag of a noise-free run is steady, so it adds to the noise's share
+    :math:`\sigma` in quadrature: :math:`\mathrm{rms} = \sqrt{(s a)^2 + \sigma^2}`,
+    with :math:`s` the least-squares slope through the origin of the measured
+    ``lags`` [arcsec] over ``arms`` [m], :math:`s = \sum a_i \ell_i / \sum a_i^2`;
+    the arm is :math:`\sqrt{R^2 - \sigma^2} / s`.  Returns ``(s [arcsec/m], arm [m])``.
+
+    Raises
+    ------
+    ValueError
+        If there is no positive arm, no positive lag, or the noise alone is not below the requirement.
+    """
+    arms, lags = np.asarray(arms, dtype=float), np.asarray(lags, dtype=float)
+    if not len(arms) or len(arms) != len(lags) or not np.all(arms > 0):
+        raise ValueError(f"tolerable_arm: needs positive arms, one lag each, not {arms.tolist()} and {lags.tolist()}")
+    slope = float(np.sum(arms * lags) / np.sum(arms * arms))
+    if not slope > 0 or not 0 <= noise_share < requirement:
+        raise ValueError(f"tolerable_arm: needs a positive lag per metre ({slope:g}) and a noise share "
+                         f"({noise_share:g}) below the requirement ({requirement:g})")
+    return slope, math.sqrt(requirement ** 2 - noise_share ** 2) / slope
 
 
 def _bisect(function, good: float, bad: float, iterations: int = 40) -> float:

@@ -175,8 +175,9 @@ def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predi
     data = simulate(kite_ssp, parameter_set="inertial", stop_time=1250.0).data
     metrics = kite_metrics.run_metrics(data, 0.5, 1250.0)
     assert not metrics["censored"]
-    # margins (REPORT.md, KITE section): on the report's 5 seeds the longest hold ends -79 to +71 s from the predicted
-    # 999 s, with 0.60 arcsec rms at most; the first window fails for 1-2 of 64 seeds (the start-up's tail), hence the
+    # the bounds hold over 64 seeds (1-64, 1250 s runs, the issue 27 review's count; reproduce runs the report's 5
+    # only, where the hold ends -79 to +71 s): the longest hold ends -79 to +121 s from the predicted 999 s, with
+    # at most 0.65 arcsec rms over it; the first window fails for 1-2 of 64 seeds (the start-up's tail), hence the
     # hold, not the end of the first
     assert -2 * kite_metrics.WINDOW <= metrics["held_until"] - analysis["requirement"]["time"] <= 3 * kite_metrics.WINDOW
     assert metrics["true_rms_held"] < 0.8

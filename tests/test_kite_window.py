@@ -240,7 +240,7 @@ def test_the_tether_table_gives_each_line_beside_the_default_seed_by_seed():
     result = {"seeds": seeds, "runs": {"local_vertical": [run(0.62, 1500), run(0.63, 1500), run(0.64, 1500)],
                                        "inertial": [run(0.61, 1020), run(0.61, 970), run(0.61, 1070)]},
               "statistics": {"inertial": {"held_until": Summary(1020.0, 50.0, 3)}}, "tether": {},
-              "seconds": {"tether": 12.0}}
+              "seconds": {"tether": 12.0}, "numbers": {"parameters": OrbitalSubsatelliteParameters()}}
     for case, count in kite.tether_cases().values():
         shift = 50.0 if case.label == "loss factor 0" else 0.0  # the undamped line holds 50 s longer, every seed
         result["tether"][f"tether/{case.label}/{case.parameter_set}"] = [
@@ -249,7 +249,18 @@ def test_the_tether_table_gives_each_line_beside_the_default_seed_by_seed():
     lines = kite_report._tether_lines(result)
     text, table = lines[0], lines[2:-1]
     assert "at most 0.001 arcsec and the inertial hold's end by at most +50 s" in text
-    assert "(the default line's 3 seeds spread by 50 s): neither changes what holds 1 arcsec" in text
+    assert "as paired differences" in text
+    assert "the hold's resolution being one 50 s window: at that resolution neither changes what holds 1 arcsec" in text
+    # the highest mode of the 8-segment chain (fixed ends, N - 1 nodes: f_k = (N/(pi L)) sqrt(T/mu) sin(k pi/(2N)))
+    # and the continuous line's modes k sqrt(T/mu)/(2L) below the loop's 0.07 Hz
+    p = OrbitalSubsatelliteParameters()
+    speed = math.sqrt(p.equilibrium_tension / p.tether_linear_density)
+    highest = 8 / (math.pi * p.tether_length) * speed * math.sin(7 * math.pi / 16)
+    below = sum(k * speed / (2 * p.tether_length) < 0.07 for k in range(1, 100))
+    assert 38e-3 < highest < 40e-3 and below == 9
+    assert (f"up to {highest * 1e3:.0f} mHz at N = 8, where the continuous line has {below} below the loop's 0.07 Hz: "
+            "convergence in N near the loop's band is not shown") in text
+    assert "no value for this line" in text and "the braid-friction bound of 0.1 is ours, unsourced" in text
     assert "not the lumped line's transverse string modes" in text and "range 0.01-0.1" in text
     assert table[2] == "| loss factor 0.03, the default (seeds 1-3) | 0.630 | 1020 | 0.570 | 0.030 |"
     assert table[3] == ("| loss factor 0 (seeds 1-3) | 0.631 (+0.001) | 1070 (+50) | 0.570 (+0.000) | "
@@ -272,5 +283,45 @@ def test_the_margins_paragraph_states_medians_worsts_and_the_probability_with_it
     assert "over 64 seeds (the first 5: the runs above), local-vertical and inertial pointing: the true rms over its 50 s " \
            "windows to 300 s, median 0.66, worst 0.72 and median 0.66, worst 0.72 arcsec" in text
     assert "median 0.84, worst 1.02" in text and "0.98 (63 of 64; 95 % Wilson interval 0.92-1.00)" in text
+    assert "on the 2 seeds of inertial pointing above only (2-seed ranges, not the requirement's margins" in text
     assert "the longest hold ends -79 to +21 s from the design loop's 999 s, with at most 0.68 arcsec" in text
     assert kite_report._margins({"margins": {}}) == []
+
+
+def test_the_tolerable_arm_adds_the_measured_lag_to_the_noise_in_quadrature():
+    from cosim_experiments.kite_window import tolerable_arm
+
+    slope, arm = tolerable_arm([0.005, 0.05, 0.5], [1.2, 12.0, 120.0], 0.6)
+    assert slope == pytest.approx(240.0, rel=1e-12)
+    assert arm == pytest.approx(0.8 / 240.0, rel=1e-12)  # sqrt(1 - 0.6^2) = 0.8
+    assert math.hypot(slope * arm, 0.6) == pytest.approx(1.0, rel=1e-12)
+    # least squares through the origin: the big arm decides
+    assert tolerable_arm([1.0, 2.0], [1.0, 3.0], 0.0)[0] == pytest.approx((1 + 6) / (1 + 4), rel=1e-12)
+    for arms, lags, noise in (([0.0], [1.0], 0.5), ([0.1], [0.0], 0.5), ([0.1], [1.0], 1.0), ([0.1, 0.2], [1.0], 0.5)):
+        with pytest.raises(ValueError, match="tolerable_arm"):
+            tolerable_arm(arms, lags, noise)
+
+
+def test_the_arm_sweep_runs_without_noise_and_measures_the_lag_from_the_unloaded_arm():
+    cases = kite.arm_cases()
+    assert set(cases) == {f"arm/{a!r}" for a in kite.ARM_SWEEP} and 0.0 in kite.ARM_SWEEP
+    assert all(c.parameter_set == "inertial" and "sensor.noise_rms=0.0" in c.settings
+               and c.stop_time == kite.LAG_WINDOW[1] for c in cases.values())
+    runs = {f"arm/{a!r}": [{"true_mean": -0.3 + (-236.0 * a)}] for a in kite.ARM_SWEEP}
+    sweep = kite.arm_sweep(runs, 184.0, 0.585)
+    assert sweep["arms"] == [a for a in kite.ARM_SWEEP if a > 0]
+    assert sweep["lags"] == pytest.approx([236.0 * a for a in sweep["arms"]], rel=1e-9)
+    assert sweep["slope"] == pytest.approx(236.0, rel=1e-9)
+    assert sweep["tolerable"] == pytest.approx(math.sqrt(1 - 0.585 ** 2) / 236.0, rel=1e-9)
+    assert sweep["estimates"] == pytest.approx([184.0 * a for a in sweep["arms"]], rel=1e-12)
+
+
+def test_the_arm_text_gives_the_measured_lag_the_estimate_as_an_estimate_and_the_tolerable_arm():
+    from cosim_experiments import kite_report
+
+    runs = {f"arm/{a!r}": [{"true_mean": 236.0 * a}] for a in kite.ARM_SWEEP}
+    result = {"arm": kite.arm_sweep(runs, 184.0, 0.585), "analysis": {"travel": {"arm": 0.05, "ramp_lag": 9.2}}}
+    text = kite_report._arm_lag(result)
+    assert "236 arcsec/m (11.8 at a = 50 mm)" in text and "184 arcsec/m, is 22%-22% low" in text
+    assert "1 arcsec rms at the window's start needs a ≤ 3.4 mm" in text
+    assert "(no noise-free run measured it)" in kite_report._arm_lag(dict(result, arm={}))
