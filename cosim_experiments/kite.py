@@ -39,7 +39,8 @@ from .kite_window import ARM_CASE, REALISTIC_ARM, tolerable_arm, window_analysis
 from .runs import Work, WorkOutcome, lost_work, run_work
 
 __all__ = ["SHARED", "KEPT_COLUMNS", "KiteCase", "CASES", "LUMPED_SEGMENTS", "SEEDED_SEGMENTS", "TETHER_SEEDS", "TETHER_STOPS",
-           "TetherLine", "tether_lines", "tether_cases", "MARGIN_SEEDS", "MARGIN_CASES", "ACQUIRED",
+           "TetherLine", "tether_lines", "tether_cases", "MARGIN_SEEDS", "MARGIN_CASES", "WINDOW_CASE", "window_margins",
+           "ACQUIRED",
            "REALISTIC_ARM_CASE", "acquisition_cases", "ARM_SWEEP", "LAG_WINDOW", "arm_cases", "arm_sweep", "run_case", "shared_fmu_digests", "orbit_numbers",
            "stiffness_ratio", "Summary", "summary", "run_beside", "run"]
 
@@ -120,6 +121,19 @@ def tether_cases() -> Dict[str, Tuple[KiteCase, int]]:
 MARGIN_SEEDS = 64
 MARGIN_CASES = {f"margins/{mode}": KiteCase("kite", mode, (), TRANSIENT + 5 * WINDOW,
                                             mode.replace("_", "-") + " pointing") for mode in ("local_vertical", "inertial")}
+
+
+#: The window test's margins (tests/test_kite_system.py, issue 27 review): its 1250 s inertial runs over the margins'
+#: seeds (the first are the main case's runs, whose holds end before 1250 s: the same bits).
+WINDOW_CASE = KiteCase("kite", "inertial", (), 1250.0, "inertial pointing, the window test's run")
+
+
+def window_margins(runs: Sequence[dict], predicted: float) -> Dict[str, object]:
+    """The window test's quantities over ``runs`` (:func:`run_metrics` of each): the longest hold's end less
+    ``predicted`` [s] (the design loop's), as ``(min, median, max)``, and the largest true rms over the hold."""
+    ends = [run["held_until"] - predicted for run in runs]
+    return {"runs": len(runs), "ends": (float(min(ends)), float(np.median(ends)), float(max(ends))),
+            "rms_max": float(max(run["true_rms_held"] for run in runs))}
 
 
 #: The attach arms of the noise-free sweep [m] (issue 27 review): the lag the integral action leaves on the ramp
@@ -343,7 +357,10 @@ def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Op
     # the margins' first seeds are the main cases' runs (their windows up to 300 s, their holds, are the same)
     shared = {key: key.split("/", 1)[1] in cases and set(seeds) <= set(range(1, margin_seeds + 1))
               for key in MARGIN_CASES}
+    window_shared = "inertial" in cases and set(seeds) <= set(range(1, margin_seeds + 1))
     extra = {**({key: (case, seeds[:count]) for key, (case, count) in tether_cases().items()} if tether else {}),
+             **({"window/inertial": (WINDOW_CASE, [seed for seed in range(1, margin_seeds + 1)
+                                                   if not (window_shared and seed in seeds)])} if margin_seeds else {}),
              **({key: (case, seeds[:1]) for key, case in arm_cases().items()} if arms else {}),
              **{key: (case, [seed for seed in range(1, margin_seeds + 1) if not (shared[key] and seed in seeds)])
                 for key, case in MARGIN_CASES.items() if margin_seeds}}
@@ -393,6 +410,8 @@ def run(lab_ssp, kite_ssp=None, seeds: Sequence[int] = (1, 2, 3, 4, 5), jobs: Op
             "paths": {"lab": lab_ssp.name, "kite": kite_ssp.name},
             "tether": {key: runs[key] for key in extra if key.startswith("tether/")},
             "margins": {mode: margins(found[mode], MARGIN_CASES[f"margins/{mode}"].stop_time) for mode in found},
+            "window_margins": window_margins((runs["inertial"] if window_shared else []) + runs["window/inertial"],
+                                             analysis["requirement"]["time"]) if margin_seeds else {},
             # the noise's share: the co-simulated rms over inertial pointing's hold (else the design loop's)
             "arm": arm_sweep(runs, analysis["travel"]["ramp_lag"] / ARM_CASE, (
                 statistics["inertial"]["true_rms_held"].mean if "inertial" in statistics

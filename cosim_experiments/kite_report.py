@@ -11,7 +11,7 @@ import numpy as np
 from controller_fmu.sampled import MAX_SCHEDULE_GAIN
 from plant_fmu.orbital_parameters import TETHER_LOSS_FACTOR, TETHER_LOSS_FACTOR_RANGE
 
-from .kite import ACQUIRED, LAG_WINDOW, REALISTIC_ARM_CASE, Summary, summary, tether_lines
+from .kite import ACQUIRED, LAG_WINDOW, REALISTIC_ARM_CASE, WINDOW_CASE, Summary, summary, tether_lines
 from .kite_metrics import FLIGHT_CLAIM, TRANSIENT, WINDOW
 
 __all__ = ["LOOP_BAND", "comparison_rows", "report_lines"]
@@ -367,7 +367,7 @@ def _seed_range(seeds) -> str:
 
 def _margins(result) -> List[str]:
     """The settling test's margins over the margin campaign's seeds (:func:`kite_metrics.margins`), and the window
-    test's over the main case's."""
+    test's over the same seeds (:func:`kite.window_margins`)."""
     found = result.get("margins", {})
     if set(found) != {"local_vertical", "inertial"}:
         return []
@@ -387,12 +387,12 @@ def _margins(result) -> List[str]:
             f"start-up's tail) {pair(local['first_window'])} and {pair(inertial['first_window'])}, below 1 arcsec "
             f"with probability {probability(local)} and {probability(inertial)}, hence tests on the later windows, "
             f"whose worst is {local['later_windows'][1]:.2f} and {inertial['later_windows'][1]:.2f}.")
-    runs = result["runs"].get("inertial", [])
-    if runs:  # the window test: its 1200 s runs cost 4 times as much, so the main case's seeds only
-        ends = [run["held_until"] - result["analysis"]["requirement"]["time"] for run in runs]
-        text += (f" The window test, on the {len(runs)} seeds of inertial pointing above only ({len(runs)}-seed "
-                 "ranges, not the requirement's margins over a campaign of draws): the longest hold ends "
-                 f"{min(ends):+.0f} to {max(ends):+.0f} s from the design loop's "
-                 f"{result['analysis']['requirement']['time']:.0f} s, with at most "
-                 f"{max(run['true_rms_held'] for run in runs):.2f} arcsec rms over it.")
-    return [text + f" ({result.get('seconds', {}).get('margins', math.nan):.0f} s of worker time.)", ""]
+    window = result.get("window_margins")
+    if window:  # the window test's 1250 s runs over the same seeds
+        low, middle, high = window["ends"]
+        text += (f" The window test, over {window['runs']} seeds of {WINDOW_CASE.stop_time:g} s: the longest hold "
+                 f"ends {low:+.0f} to {high:+.0f} s (median {middle:+.0f}) from the design loop's "
+                 f"{result['analysis']['requirement']['time']:.0f} s, with at most {window['rms_max']:.2f} arcsec rms "
+                 "over it.")
+    seconds = result.get("seconds", {})
+    return [text + f" ({seconds.get('margins', math.nan) + seconds.get('window', 0.0):.0f} s of worker time.)", ""]

@@ -175,10 +175,9 @@ def test_inertial_pointing_holds_one_arcsec_for_the_window_the_design_loop_predi
     data = simulate(kite_ssp, parameter_set="inertial", stop_time=1250.0).data
     metrics = kite_metrics.run_metrics(data, 0.5, 1250.0)
     assert not metrics["censored"]
-    # the bounds hold over 64 seeds (1-64, 1250 s runs, the issue 27 review's count; reproduce runs the report's 5
-    # only, where the hold ends -79 to +71 s): the longest hold ends -79 to +121 s from the predicted 999 s, with
-    # at most 0.65 arcsec rms over it; the first window fails for 1-2 of 64 seeds (the start-up's tail), hence the
-    # hold, not the end of the first
+    # margins over 64 seeds, computed by reproduce (REPORT.md, KITE section, "The window test"): the longest hold
+    # ends -79 to +121 s from the predicted 999 s, with at most 0.65 arcsec rms over it; the first window fails for
+    # 1-2 of 64 seeds (the start-up's tail), hence the hold, not the end of the first
     assert -2 * kite_metrics.WINDOW <= metrics["held_until"] - analysis["requirement"]["time"] <= 3 * kite_metrics.WINDOW
     assert metrics["true_rms_held"] < 0.8
 
@@ -217,6 +216,8 @@ def test_cosim_reproduce_writes_the_kite_section_its_figure_and_its_rows(ssp_pat
     assert set(result.kite["tether"]) == set(kite.tether_cases())  # every line in both modes
     assert {mode: margin["runs"] for mode, margin in result.kite["margins"].items()} == {
         "local_vertical": kite.MARGIN_SEEDS, "inertial": kite.MARGIN_SEEDS}
+    assert result.kite["window_margins"]["runs"] == kite.MARGIN_SEEDS
+    assert len(result.kite["arm"]["lags"]) == len(kite.ARM_SWEEP) - 1
     assert paths["kite"].stat().st_size > 10_000
     rows = [r for r in json.loads(paths["json"].read_text()) if r["experiment"].startswith("KITE in orbit")]
     claims = {r["experiment"]: r for r in rows if r["paper"] == kite_metrics.FLIGHT_CLAIM}

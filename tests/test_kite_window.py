@@ -276,15 +276,16 @@ def test_the_margins_paragraph_states_medians_worsts_and_the_probability_with_it
     margin = {"runs": 64, "settle_stop": 300.0, "settle_rms": (0.66, 0.72), "first_window": (0.84, 1.02),
               "later_windows": (0.6, 0.85), "first_passes": (63, 64, 63 / 64, 0.917, 0.997)}
     result = {"margins": {"local_vertical": margin, "inertial": margin}, "seeds": (1, 2, 3, 4, 5),
-              "runs": {"inertial": [{"held_until": 1020.0, "true_rms_held": 0.6},
-                                    {"held_until": 920.0, "true_rms_held": 0.68}]},
-              "analysis": {"requirement": {"time": 999.0}}, "seconds": {"margins": 90.0}}
+              "window_margins": kite.window_margins([{"held_until": 1020.0, "true_rms_held": 0.6},
+                                                     {"held_until": 920.0, "true_rms_held": 0.68},
+                                                     {"held_until": 1120.0, "true_rms_held": 0.62}], 999.0),
+              "analysis": {"requirement": {"time": 999.0}}, "seconds": {"margins": 90.0, "window": 30.0}}
     text = kite_report._margins(result)[0]
     assert "over 64 seeds (the first 5: the runs above), local-vertical and inertial pointing: the true rms over its 50 s " \
            "windows to 300 s, median 0.66, worst 0.72 and median 0.66, worst 0.72 arcsec" in text
     assert "median 0.84, worst 1.02" in text and "0.98 (63 of 64; 95 % Wilson interval 0.92-1.00)" in text
-    assert "on the 2 seeds of inertial pointing above only (2-seed ranges, not the requirement's margins" in text
-    assert "the longest hold ends -79 to +21 s from the design loop's 999 s, with at most 0.68 arcsec" in text
+    assert ("The window test, over 3 seeds of 1250 s: the longest hold ends -79 to +121 s (median +21) from the "
+            "design loop's 999 s, with at most 0.68 arcsec rms over it. (120 s of worker time.)") in text
     assert kite_report._margins({"margins": {}}) == []
 
 
