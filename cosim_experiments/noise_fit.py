@@ -38,7 +38,8 @@ from cosim_metrics import pointing
 from . import paper
 from .campaign_values import mean_of
 
-__all__ = ["BRACKET", "TOLERANCE", "TARGETS", "misfit", "minimise_misfit", "fit_noise", "scaled_rms", "at_fitted_noise"]
+__all__ = ["BRACKET", "TOLERANCE", "TARGETS", "misfit", "minimise_misfit", "noise_spread", "fit_noise", "scaled_rms",
+           "at_fitted_noise"]
 
 #: The interval of the search [rad]: from a third of the stated noise to the stated 0.75 arcsec.
 BRACKET = (0.25 * pointing.ARCSEC, 0.75 * pointing.ARCSEC)
@@ -89,6 +90,32 @@ def minimise_misfit(values_at: Callable[[float], Dict[str, float]],
     return noise, evaluations
 
 
+def noise_spread(values_at: Callable[[float], Dict[str, float]], noise: float, covariance: np.ndarray,
+                 targets: Dict[str, float] = TARGETS) -> float:
+    r"""The standard deviation [rad] of the minimiser ``noise`` of :func:`misfit` when the targets are one run each.
+
+    The paper's q_bar and m are one run's, so each carries one run's spread;
+    to first order the minimiser of :math:`J(\sigma; t)` moves by
+    :math:`\delta\sigma^* = g^\top \delta t`,
+    :math:`g_i = -\partial_{t_i} J'(\sigma^*) / J''(\sigma^*)` with
+    :math:`\partial_{t_i} J' = -2 v_i' (2 v_i / t_i - 1) / t_i^2`, and
+    :math:`\mathrm{sd}(\sigma^*) = \sqrt{g^\top C g}`, ``C`` the one-run
+    covariance of ``targets``' metrics (in their order) at the minimiser.
+    ``values_at`` gives the metrics at a noise [rad]; derivatives by central differences.
+    """
+    names, step = list(targets), 1e-3 * noise
+
+    def objective(sigma):
+        values = values_at(sigma)
+        return sum((values[name] / target - 1.0) ** 2 for name, target in targets.items())
+
+    curvature = (objective(noise + step) - 2 * objective(noise) + objective(noise - step)) / step ** 2
+    here, up, down = values_at(noise), values_at(noise + step), values_at(noise - step)
+    gradient = np.array([2 * (up[name] - down[name]) / (2 * step) * (2 * here[name] / targets[name] - 1.0)
+                         / targets[name] ** 2 for name in names]) / curvature
+    return float(math.sqrt(max(gradient @ np.asarray(covariance, dtype=float) @ gradient, 0.0)))
+
+
 def fit_noise(ssp_path: str, seeds: Sequence[int], parameter_set: str = "fine_pointing",
               stop_time: float = 500.0) -> Dict[str, object]:
     """The noise [rad] that minimises :func:`misfit` of ``parameter_set``'s co-simulation over ``seeds``.
@@ -97,13 +124,14 @@ def fit_noise(ssp_path: str, seeds: Sequence[int], parameter_set: str = "fine_po
     them :func:`scaled_rms` gives q_bar and m at every :math:`\\sigma` (a linear loop's noise share scales with
     the noise), and :func:`minimise_misfit` minimises their misfit; the co-simulation over the same seeds at the
     minimiser checks it.  Returns ``noise`` (the minimiser), ``values`` (the check's seed means of q_bar, m, the
-    true attitude, the prediction error and the noise [arcsec]), ``misfit`` (of ``values``), ``scaled`` (q_bar
-    and m at ``noise`` by the scaling), ``evaluations``, ``bracket`` [arcsec], ``seeds`` and ``runs`` (the
+    true attitude, the prediction error and the noise [arcsec]), ``misfit`` (of ``values``), ``noise_spread``
+    (:func:`noise_spread` with the seeds' one-run covariance at the minimiser), ``scaled`` (q_bar and m at
+    ``noise`` by the scaling), ``evaluations``, ``bracket`` [arcsec], ``seeds`` and ``runs`` (the
     co-simulations it took).
     """
     session = shared_session(ssp_path)
 
-    def means(noise: Optional[float], chosen: Sequence[int]) -> Tuple[Dict[str, float], float]:
+    def means(noise: Optional[float], chosen: Sequence[int]) -> Tuple[Dict[str, float], float, List[Dict[str, float]]]:
         runs, stated = [], math.nan
         for seed in chosen:
             parameters = {"sensor.seed": seed, **({} if noise is None else {"sensor.noise_rms": noise})}
@@ -113,17 +141,20 @@ def fit_noise(ssp_path: str, seeds: Sequence[int], parameter_set: str = "fine_po
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", pointing.ShortRunWarning)
                 runs.append(_metrics(result.data, period))
-        return {name: float(np.mean([run[name] for run in runs])) for name in _RECORDED}, stated
+        return {name: float(np.mean([run[name] for run in runs])) for name in _RECORDED}, stated, runs
 
-    nominal, stated = means(None, seeds)
-    quiet, _ = means(0.0, seeds[:1])
+    nominal, stated, _ = means(None, seeds)
+    quiet, _, _ = means(0.0, seeds[:1])
 
     def values_at(noise: float) -> Dict[str, float]:
         return {name: scaled_rms(nominal[name], quiet[name], noise / stated) for name in TARGETS}
 
     noise, evaluations = minimise_misfit(values_at)
-    values, _ = means(noise, seeds)
+    values, _, runs = means(noise, seeds)
+    # the one-run covariance of (q_bar, m) at the minimiser, over the seeds: the paper's numbers are one run each
+    covariance = np.cov(np.array([[run[name] for name in TARGETS] for run in runs]).T) if len(runs) > 1 else None
     return {"noise": noise, "values": values, "misfit": misfit(values), "scaled": values_at(noise),
+            "noise_spread": noise_spread(values_at, noise, covariance) if covariance is not None else math.nan,
             "evaluations": evaluations, "bracket": tuple(b / pointing.ARCSEC for b in BRACKET), "seeds": tuple(seeds),
             "runs": 2 * len(seeds) + 1}
 
@@ -146,7 +177,9 @@ def at_fitted_noise(campaign) -> Dict[str, object]:
     from the row's seeds at the stated noise and its noise-free run
     (``noise_off/<key>``); ``check`` the Fig. 9 point carried the same way
     beside the fit's own co-simulation at the fitted noise; ``alone`` the
-    noise each of Fig. 9's two numbers would need by itself. {} without a fit.
+    noise each of Fig. 9's two numbers would need by itself; ``further`` the
+    Table 1 rows' R/Q whose m the fitted noise takes further from the paper's
+    than the stated noise's. {} without a fit.
     """
     fit = campaign.noise_fit
     if not fit:
@@ -166,4 +199,7 @@ def at_fitted_noise(campaign) -> Dict[str, object]:
         noisy, quiet = mean_of(campaign, "fig9", metric), mean_of(campaign, "fig9/noise_off", metric)
         alone[metric] = float(campaign.parameters["sensor.noise_rms"]) * math.sqrt(
             max(target ** 2 - quiet ** 2, 0.0) / (noisy ** 2 - quiet ** 2)) / pointing.ARCSEC
-    return {"ratio": ratio, "rows": rows, "check": check, "alone": alone}
+    further = [r for r in paper.TABLE1 if f"table1/{r:g}" in rows
+               and abs(rows[f"table1/{r:g}"]["m_rms_200_500"] - paper.TABLE1[r][1])
+               > abs(mean_of(campaign, f"table1/{r:g}", "m_rms_200_500") - paper.TABLE1[r][1])]
+    return {"ratio": ratio, "rows": rows, "check": check, "alone": alone, "further": further}

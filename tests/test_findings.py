@@ -156,6 +156,10 @@ def test_the_actuator_finding_bounds_the_table_by_fig_12a_and_says_when_the_tabl
     near = actuator_text(_actuator_campaign(lambda tau, v, ta: 0.83, lambda L: 1.5 if L == 0.4 else 0.9), 0.086)
     assert "L = 0.4 s comes within 10% of the τ = 0 row" in near
     assert "at most 1.01, paper 2.65" in flat and "Table 2's τ = 0 row needs another cause" in flat
+    # the two readings the bound rests on, stated as readings
+    assert ("we read its Fig. 12a (a desired motion of 1.0 in 'during one sample period') as a move that finishes "
+            "within one sample, and the sample as T = 0.5 s (F1's reading; the paper states neither)") in flat
+    assert "on these readings the hardware behaves like τ = 0 here" in flat
     assert "rms 86 µm) take 1.35 ms at 2.5 in/s" in flat
     # a made-up hardware on which the slow tables separate the designs as the paper's: the finding says so
     separating = actuator_text(_actuator_campaign(lambda tau, v, ta: (1.59 if v < 1 else 0.83) if tau == 0 else 0.6), 0.086)

@@ -26,6 +26,29 @@ def test_brent_finds_the_closed_form_minimum_of_a_linear_loop():
         noise_fit.misfit({"qbar_rms_20_500": a * noise, "m_rms_200_500": b * noise}))
 
 
+def test_the_minimisers_spread_is_the_targets_one_run_spread_carried_by_the_closed_form():
+    # q_bar = a sigma, m = b sigma: sigma*(t) = (w1 + w2)/(w1^2 + w2^2), w_i = c_i / t_i, differentiated in t
+    a, b = 1.1 / ARCSEC, 1.37 / ARCSEC
+    targets = dict(noise_fit.TARGETS)
+
+    def closed(t_q, t_m):
+        w1, w2 = a / t_q, b / t_m
+        return (w1 + w2) / (w1 ** 2 + w2 ** 2)
+
+    t_q, t_m = targets["qbar_rms_20_500"], targets["m_rms_200_500"]
+    h = 1e-6
+    g = [(closed(t_q + h, t_m) - closed(t_q - h, t_m)) / (2 * h), (closed(t_q, t_m + h) - closed(t_q, t_m - h)) / (2 * h)]
+    covariance = [[0.017 ** 2, 0.6 * 0.017 * 0.048], [0.6 * 0.017 * 0.048, 0.048 ** 2]]
+    expected = math.sqrt(sum(g[i] * covariance[i][j] * g[j] for i in range(2) for j in range(2)))
+    spread = noise_fit.noise_spread(lambda s: {"qbar_rms_20_500": a * s, "m_rms_200_500": b * s},
+                                    closed(t_q, t_m), covariance)
+    assert spread == pytest.approx(expected, rel=1e-5)
+    # one target alone: sigma* = t / c, so its spread is the target's over c
+    only = {"m_rms_200_500": 0.75}
+    assert noise_fit.noise_spread(lambda s: {"m_rms_200_500": b * s}, 0.75 / b, [[0.048 ** 2]], only) == \
+        pytest.approx(0.048 / b, rel=1e-6)
+
+
 def test_a_minimum_on_the_brackets_edge_is_refused():
     with pytest.raises(ValueError, match="ends on its bracket's edge"):
         noise_fit.minimise_misfit(lambda s: {"qbar_rms_20_500": 0.1 * s / ARCSEC, "m_rms_200_500": 0.1 * s / ARCSEC})
@@ -59,6 +82,12 @@ def test_every_row_with_a_noise_free_run_is_carried_and_checked_against_the_fit(
     # the noise q_bar alone would need: 0.60 = sqrt(0.21^2 + (s/0.75)^2 (0.83^2 - 0.21^2))
     assert carried["alone"]["qbar_rms_20_500"] == pytest.approx(0.75 * math.sqrt((0.6 ** 2 - 0.21 ** 2) / (
         0.83 ** 2 - 0.21 ** 2)))
+    # m at R/Q = 0.5: 1.04 at the stated noise, sqrt(0.2625^2 + k^2 (1.0375^2 - 0.2625^2)) = 0.72 at the fitted,
+    # against the paper's 0.75: nearer, so not further
+    assert carried["further"] == []
+    statistics.update({"table1/10": stat(1.6), "noise_off/table1/10": stat(1.5)})  # m 2.0 -> 1.93 against 1.98
+    campaign.cases = dict.fromkeys(statistics)
+    assert noise_fit.at_fitted_noise(campaign)["further"] == [10.0]
     assert noise_fit.at_fitted_noise(SimpleNamespace(noise_fit=None)) == {}
 
 
