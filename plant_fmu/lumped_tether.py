@@ -9,8 +9,8 @@ equal segments joined at :math:`N - 1` nodes :math:`r_j` of mass
 half segments at the two ends, :math:`m_s/2` each, are left out: at the
 station it is the station's, at the subsatellite 0.11 % of its mass for
 :math:`N = 8`, 0.054 of 50 kg; the modelled line so carries :math:`(N-1)/N`
-of the tether's mass, 0.43 kg of 0.86 for :math:`N = 2`).  Segment :math:`j` from :math:`r_{j-1}` to :math:`r_j`, of
-length :math:`\ell_j` and direction :math:`u_j`, is the massless line's
+of the tether's mass, 0.43 kg of 0.86 for :math:`N = 2`).  Segment :math:`j`
+from :math:`r_{j-1}` to :math:`r_j`, of length :math:`\ell_j` and direction :math:`u_j`, is the massless line's
 spring and dashpot scaled to its length (a Kelvin-Voigt material: the same
 :math:`EA` and retardation time :math:`b/k`):
 

@@ -158,3 +158,21 @@ def test_the_fastest_rate_is_the_chains_largest_eigenvalue(segments, damping):
     model = at_rest(segments, **changes)
     largest = float(np.max(np.abs(np.linalg.eigvals(jacobian(model)))))
     assert model.fastest_rate == pytest.approx(largest, rel=2e-2)  # the body's 50 kg end is nearly held
+
+
+@pytest.mark.parametrize("segments", [2, 8])
+def test_the_nodes_carry_n_minus_1_over_n_of_the_line_and_the_half_segments_are_left_out(segments):
+    # the nodes' mass from their kinetic energy: a velocity u along x on every node raises the integral by
+    # 1/2 (N - 1) m_s u^2 (at rest the cross term is zero)
+    model = at_rest(segments, tether_damping=0.0)
+    p, nodes, u = model.parameters, segments - 1, 1e-3
+    start = model.jacobi_integral()
+    model._nodes = [v + u if 2 * nodes <= i < 3 * nodes else v for i, v in enumerate(model._nodes)]
+    carried = 2 * (model.jacobi_integral() - start) / u ** 2
+    assert carried == pytest.approx(p.tether_mass * nodes / segments, rel=1e-6)
+    left_at_the_subsatellite = (p.tether_mass - carried) / 2  # the two end half segments, m_s/2 each
+    if segments == 2:  # the module's docstring: 0.43 kg of 0.86
+        assert carried == pytest.approx(0.43, abs=0.005)
+    else:  # 0.054 kg, 0.11 % of the subsatellite's 50 kg
+        assert left_at_the_subsatellite == pytest.approx(0.054, abs=0.001)
+        assert left_at_the_subsatellite / p.mass == pytest.approx(0.0011, abs=0.00005)
