@@ -339,10 +339,13 @@ def _tether_lines(result) -> List[str]:
     # the lumped chain of N segments (fixed ends): f_k = f_1 (2N/(k pi)) k sin(k pi/(2N)), k = 1 .. N-1
     highest = first * 2 * most / math.pi * math.sin((most - 1) * math.pi / (2 * most)) if most else math.nan
     below = math.floor(LOOP_BAND / first)
+    single = [label.split("= ")[1] for label, row in rows.items() if label.startswith("lumped")
+              and len(row["inertial"]) == 1 < len(seeds)]
+    one_seed = f"; N = {' and '.join(single)} on one seed only" if single else ""
     seconds = result.get("seconds", {}).get("tether", math.nan)
     return [f"**The tether's damping and mass.** The loss factor η (`--set vehicle.tether_damping=B`, B = η√(k m)) and "
             f"lumped lines of N = {', '.join(lumped)} segments (`--set vehicle.tether_segments=N`), each beside the "
-            f"default line on the same seeds (the same noise; the table's seeds), as paired differences: the "
+            f"default line on the same seeds (the same noise{one_seed}), as paired differences: the "
             f"local-vertical rms changes by at most {rms:.3f} arcsec and the inertial hold's end by at most "
             f"{end:+.0f} s, the hold's resolution being one {WINDOW:g} s window: {verdict}. With a = 0 the lever "
             f"r + c is held at zero, so the tension's ringing and the string modes (from {first * 1e3:.1f} mHz) "

@@ -249,7 +249,7 @@ def test_the_tether_table_gives_each_line_beside_the_default_seed_by_seed():
     lines = kite_report._tether_lines(result)
     text, table = lines[0], lines[2:-1]
     assert "at most 0.001 arcsec and the inertial hold's end by at most +50 s" in text
-    assert "as paired differences" in text
+    assert "on the same seeds (the same noise; N = 2 and 8 on one seed only), as paired differences" in text
     assert "the hold's resolution being one 50 s window: at that resolution neither changes what holds 1 arcsec" in text
     # the highest mode of the 8-segment chain (fixed ends, N - 1 nodes: f_k = (N/(pi L)) sqrt(T/mu) sin(k pi/(2N)))
     # and the continuous line's modes k sqrt(T/mu)/(2L) below the loop's 0.07 Hz
