@@ -1,4 +1,4 @@
-"""The docs' Performance table, generated from the two committed benchmark runs ``bench/bench.json`` and ``bench/bench_repeat.json``.
+"""The docs' Performance table, generated from the committed benchmark runs ``bench/bench.json`` and ``bench/bench_repeat.json``.
 
 ``docs/generated.py`` writes it into the docs' performance page at every build.
 """
@@ -11,7 +11,7 @@ from .bench_report import NOT_MEASURED, why_not_ranked, peer_ratio, ranked, targ
 
 __all__ = ["RUNS", "rows"]
 
-#: The committed runs, in column order.
+#: The committed runs, in column order (the second only where it is committed: a column per run).
 RUNS = ("bench.json", "bench_repeat.json")
 
 

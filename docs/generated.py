@@ -180,10 +180,11 @@ def paper_rows() -> str:
 
 
 def performance_rows() -> str:
-    """The two committed benchmark runs, ``bench/bench.json`` and ``bench/bench_repeat.json``."""
+    """The committed benchmark runs, ``bench/bench.json`` and, where it is committed, ``bench/bench_repeat.json``."""
     from cosim_tools import bench_readme
 
-    runs = [json.loads((ROOT / "bench" / name).read_text(encoding="utf-8")) for name in bench_readme.RUNS]
+    runs = [json.loads((ROOT / "bench" / name).read_text(encoding="utf-8")) for name in bench_readme.RUNS
+            if (ROOT / "bench" / name).exists()]
     return list_table(bench_readme.rows(runs))
 
 
