@@ -146,14 +146,19 @@ def test_a_result_whose_ssp_is_gone_says_so(ssp_path, tmp_path):
         assert_rms_below(result, "vehicle.attitude", 1.0, unit="arcsec")
 
 
-def test_a_refused_replacement_in_cosim_run_shows_the_test_line_and_the_message_not_the_master(pytester, ssp_path):
+def _failed_user_test(pytester, ssp_path, test_text: str) -> str:
+    """The output of a user's suite of one test (``test_text``) on ``ssp_path``'s system, which must fail."""
     pytester.makeconftest("import types\nimport pytest\n\n@pytest.fixture(scope='session')\n"
                           f"def cosim_system():\n    return types.SimpleNamespace(ssp={str(ssp_path)!r})\n")
-    pytester.makepyfile(test_replaced="def test_mine(cosim_run):\n"
-                                      "    cosim_run(replace={'controller': 'nowhere/Missing.fmu'}, stop_time=1.0)\n")
+    pytester.makepyfile(test_user=test_text)
     outcome = pytester.runpytest_subprocess()
     outcome.assert_outcomes(failed=1)
-    text = "\n".join(outcome.stdout.lines)
+    return "\n".join(outcome.stdout.lines)
+
+
+def test_a_refused_replacement_in_cosim_run_shows_the_test_line_and_the_message_not_the_master(pytester, ssp_path):
+    text = _failed_user_test(pytester, ssp_path, "def test_mine(cosim_run):\n"
+                                                 "    cosim_run(replace={'controller': 'nowhere/Missing.fmu'}, stop_time=1.0)\n")
     assert "ReplacementError: nowhere/Missing.fmu: no such file, not an FMU to replace component 'controller'" in text
     assert "cosim_run(replace=" in text  # the test's own line
     assert "replacement.py" not in text and "simulation.py" not in text and "api.py" not in text, text
@@ -172,14 +177,9 @@ def test_a_results_repr_names_the_default_set_it_ran(ssp_path):
 
 def test_a_refused_argument_of_cosim_run_is_the_tests_line_and_one_message(pytester, ssp_path):
     # it printed ~53 lines of the master's internals (simulation.py, options.py, the chained exception)
-    pytester.makeconftest("import types\nimport pytest\n\n@pytest.fixture(scope='session')\n"
-                          f"def cosim_system():\n    return types.SimpleNamespace(ssp={str(ssp_path)!r})\n")
-    pytester.makepyfile(test_user="def test_run(cosim_run):\n"
-                                  "    cosim_run(parameters={'vehicle.masss': 1.0}, stop_time=1.0)\n")
-    outcome = pytester.runpytest_subprocess()
-    outcome.assert_outcomes(failed=1)
-    text = "\n".join(outcome.stdout.lines)
+    text = _failed_user_test(pytester, ssp_path, "def test_run(cosim_run):\n"
+                                                 "    cosim_run(parameters={'vehicle.masss': 1.0}, stop_time=1.0)\n")
     assert "cosim_run(parameters={'vehicle.masss': 1.0}, stop_time=1.0)" in text and "vehicle.masss" in text
     assert "simulation.py" not in text and "options.py" not in text and "plugin.py" not in text, text
     assert "During handling" not in text and "direct cause" not in text
-    assert len(outcome.stdout.lines) < 30, text
+    assert len(text.splitlines()) < 30, text
