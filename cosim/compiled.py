@@ -3,11 +3,12 @@
 :func:`compiled_loop` returns a :class:`CompiledLoop` that executes an
 algorithm's :class:`cosim.algorithm.StepPlan` over a system of FMU instances
 exactly as :meth:`StepPlan.bind <cosim.algorithm.StepPlan.bind>` does in
-Python, and records the rows of an observer that offers its
-:meth:`~cosim.observers.Observer.row_layout` (the
-:class:`cosim.recorder.Recorder` of every output at every tick) as its
-``step_complete`` does: the same FMI calls in the same order on the same
-arrays, the same recorded rows and CSV bytes (the tests compare both).  It is
+Python, records the rows of an observer that offers its
+:meth:`~cosim.observers.Observer.row_layout` (a :class:`cosim.recorder.Recorder`
+of every tick) and follows the Boolean outputs observers offer as
+:meth:`~cosim.observers.Observer.watches` (an :class:`cosim.observers.EventDetector`'s)
+as their ``step_complete`` does: the same FMI calls in the same order on the same
+arrays, the same recorded rows, CSV bytes and events (the tests compare both).  It is
 None when no compiler is available, ``COSIM_LOOP=python`` asks for the Python
 loop, the library's layout is not the one mirrored here, or a component is no
 FMU instance.  The library is cached in
@@ -24,12 +25,13 @@ import shutil
 import tempfile
 from ctypes import POINTER, Structure, c_char, c_char_p, c_double, c_int, c_longlong, c_size_t, c_uint, c_void_p
 from pathlib import Path
-from typing import Dict, Optional, Tuple
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .algorithm import Action, StepPlan
 from .instance import STEP_RETURNED_EARLY, STEP_TERMINATED, Slave
+from .observers import Watch
 from .scratch import run_owned
 
 __all__ = ["SOURCE", "CompiledLoop", "compiled_loop", "layout_mismatch", "mirrored_layout", "unavailable_reason"]
@@ -66,7 +68,12 @@ class _Operation(Structure):
 
 
 class _Record(Structure):
-    _fields_ = [("source", c_void_p), ("block", c_void_p), ("size", c_size_t)]
+    _fields_ = [("source", c_void_p), ("block", c_void_p), ("size", c_size_t), ("stride", c_size_t)]
+
+
+class _Watch(Structure):
+    _fields_ = [("source", c_void_p), ("size", c_size_t), ("value", c_int), ("changes", c_longlong),
+                ("first_tick", c_longlong), ("last_tick", c_longlong)]
 
 
 class _Column(Structure):
@@ -77,9 +84,11 @@ class _Column(Structure):
 class _Plan(Structure):
     _fields_ = [("member_count", c_size_t), ("members", POINTER(_Member)), ("operation_count", c_size_t),
                 ("operations", POINTER(_Operation)), ("base_step", c_double), ("record_count", c_size_t),
-                ("records", POINTER(_Record)), ("ticks", POINTER(c_longlong)), ("fd", c_int),
+                ("records", POINTER(_Record)), ("ticks", POINTER(c_longlong)), ("record_start", c_longlong),
+                ("record_every", c_longlong), ("record_stop", c_longlong), ("fd", c_int),
                 ("column_count", c_size_t), ("columns", POINTER(_Column)), ("line", POINTER(c_char)),
-                ("line_size", c_size_t), ("failed_operation", c_longlong), ("failed_call", c_longlong),
+                ("line_size", c_size_t), ("watch_count", c_size_t), ("watches", POINTER(_Watch)),
+                ("failed_operation", c_longlong), ("failed_call", c_longlong),
                 ("failed_status", c_int)]
 
 
@@ -87,7 +96,7 @@ class _Layout(Structure):
     _fields_ = [("name", c_char_p), ("offset", c_size_t), ("size", c_size_t)]
 
 
-_STRUCTURES = (_Call, _Copy, _Member, _Operation, _Record, _Column, _Plan)
+_STRUCTURES = (_Call, _Copy, _Member, _Operation, _Record, _Watch, _Column, _Plan)
 
 
 def mirrored_layout() -> Dict[str, Tuple[int, int]]:
@@ -196,9 +205,10 @@ def _calls(bound):
 
 
 class CompiledLoop:
-    """``plan`` (a :class:`cosim.algorithm.StepPlan`) over ``system``, in C, recording into ``recorder``."""
+    """``plan`` (a :class:`cosim.algorithm.StepPlan`) over ``system``, in C, recording into ``recorder`` and
+    following ``watches`` (:class:`cosim.observers.Watch`, updated in place after each call of :meth:`run`)."""
 
-    def __init__(self, library, plan: StepPlan, system, recorder=None):
+    def __init__(self, library, plan: StepPlan, system, recorder=None, watches: Sequence[Watch] = ()):
         self._step = library.cosim_step
         self._recorder = recorder
         names = [name for name, _ in plan.ratios]
@@ -223,21 +233,28 @@ class CompiledLoop:
         for operation, (action, name) in zip(operations, plan.operations):
             operation.action, operation.member = action, self._index[name]
         layout = recorder.row_layout() if recorder is not None else None
-        sources, columns, ticks = layout if layout is not None else ([], [], np.zeros(1, np.int64))
+        sources, columns, ticks, kept = layout if layout is not None else ([], [], None, (0, 1, -1))
         records = (_Record * max(len(sources), 1))()
-        for record, (source, block) in zip(records, sources):
-            record.source, record.block, record.size = source, block.ctypes.data, block.strides[0]
+        for record, (source, target, size, stride) in zip(records, sources):
+            record.source, record.block, record.size, record.stride = source, target, size, stride
+        self._watches = list(watches)
+        followed = (_Watch * max(len(self._watches), 1))()
+        for entry, watch in zip(followed, self._watches):
+            entry.source, entry.size, entry.value = watch.address, watch.size, watch.value
+            entry.changes, entry.first_tick, entry.last_tick = watch.changes, watch.first_tick, watch.last_tick
         cells = (_Column * max(len(columns), 1))()
         for cell, (block, column, kind) in zip(cells, columns):
             cell.block, cell.row_size = block.ctypes.data, block.strides[0]
             cell.offset, cell.kind, cell.size = column * block.itemsize, _KIND[kind], block.itemsize
         line_size = 32 * (len(columns) + 1) + 2
         self._line = ctypes.create_string_buffer(line_size)
-        self._keep += [members, operations, records, cells, ticks]
+        self._keep += [members, operations, records, cells, ticks, followed]
         self._plan = _Plan(member_count=len(names), members=members, operation_count=len(plan.operations),
                            operations=operations, base_step=plan.base_step, record_count=len(sources),
-                           records=records, ticks=ticks.ctypes.data_as(POINTER(c_longlong)), fd=-1,
-                           column_count=len(columns), columns=cells, line=self._line, line_size=line_size)
+                           records=records, fd=-1, column_count=len(columns), columns=cells, line=self._line,
+                           line_size=line_size, watch_count=len(self._watches), watches=followed,
+                           record_start=kept[0], record_every=kept[1], record_stop=kept[2],
+                           ticks=POINTER(c_longlong)() if ticks is None else ticks.ctypes.data_as(POINTER(c_longlong)))
 
     def run(self, first_tick: int, stop_tick: int) -> None:
         """Step ticks ``first_tick`` .. ``stop_tick - 1`` and record the outputs after each (with a recorder)."""
@@ -254,6 +271,9 @@ class CompiledLoop:
         finally:
             for slave, member in zip(self._slaves, plan.members[:plan.member_count]):
                 slave.time = member.time
+            for watch, entry in zip(self._watches, plan.watches[:plan.watch_count]):
+                watch.value, watch.changes = entry.value, entry.changes
+                watch.first_tick, watch.last_tick = entry.first_tick, entry.last_tick
 
     def _failed(self):
         plan = self._plan
@@ -268,15 +288,16 @@ class CompiledLoop:
         slave.raise_step_failure(call.name, plan.failed_status)
 
 
-def compiled_loop(plan: StepPlan, system, recorder=None) -> Optional[CompiledLoop]:
+def compiled_loop(plan: StepPlan, system, recorder=None, watches: Sequence[Watch] = ()) -> Optional[CompiledLoop]:
     """The compiled loop of ``plan`` over ``system``, or None when there is none (see :func:`unavailable_reason`).
 
     ``recorder`` is the observer whose :meth:`~cosim.observers.Observer.row_layout`
-    it fills at every tick, or None (it records nothing).  A system with a
+    it fills at the ticks it keeps, or None (it records nothing); ``watches`` are the
+    Boolean outputs it follows after every tick.  A system with a
     slave that is no FMU instance (the fakes of the tests), or a connection that
     converts units (the C loop copies), has no compiled loop.
     """
     if unavailable_reason() is not None or not all(isinstance(slave, Slave) for slave in system.slaves.values()) \
             or any(link.converts for link in system.links):
         return None
-    return CompiledLoop(_library()[0], plan, system, recorder)
+    return CompiledLoop(_library()[0], plan, system, recorder, watches)

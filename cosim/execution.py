@@ -29,9 +29,10 @@ class Execution:
        compiled loop is there (:mod:`cosim.compiled`), else in Python
        (:meth:`StepPlan.bind <cosim.algorithm.StepPlan.bind>`; an algorithm
        without a plan, through its ``step``).  In C the rows of the first
-       observer that offers its ``row_layout`` (a recorder of every output
-       at every tick) are made there too, and C runs on between the ticks
-       the others name;
+       observer that offers its ``row_layout`` (a recorder of every tick)
+       are made there too, the Boolean outputs of the observers that offer
+       ``watches`` are followed there (those observers then get no
+       ``step_complete``), and C runs on between the ticks the others name;
     3. ``observer.finished(system, stop_tick)`` for each observer;
     4. if anything above raised (an FMU error, an observer's, Ctrl-C):
        ``observer.abandoned(system)`` for each observer, then the exception
@@ -54,11 +55,15 @@ class Execution:
             for observer in observers:
                 observer.initialized(system, first_tick)
             recorded = next((observer for observer in observers if observer.row_layout() is not None), None)
+            watching = [observer for observer in observers if observer is not recorded and observer.watches()]
             plan = self.algorithm.plan  # None: an algorithm that is no plan, stepped in Python by its step
-            loop = compiled_loop(plan, system, recorded) if plan is not None else None
+            loop = compiled_loop(plan, system, recorded, [watch for observer in watching
+                                                          for watch in observer.watches()]) \
+                if plan is not None else None
             started = time.perf_counter()
             if loop is not None:
-                self._stepped(loop.run, [o for o in observers if o is not recorded], first_tick, stop_tick)
+                self._stepped(loop.run, [o for o in observers if o is not recorded and o not in watching],
+                              first_tick, stop_tick)
             else:
                 run = plan.bind(system) if plan is not None else _in_python(self.algorithm.step)
                 self._stepped(run, observers, first_tick, stop_tick)

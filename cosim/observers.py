@@ -17,6 +17,7 @@ others the master uses: checkpoints, events and a progress bar.
 """
 from __future__ import annotations
 
+import ctypes
 import sys
 import time as wallclock
 from dataclasses import dataclass
@@ -29,15 +30,45 @@ from . import checkpoint as checkpoints
 if TYPE_CHECKING:  # the recorder is an observer itself
     from .recorder import Recorder
 
-__all__ = ["Observer", "RowLayout", "Checkpointer", "Event", "EventDetector", "ProgressBar", "find_events"]
+__all__ = ["Observer", "RowLayout", "Watch", "Checkpointer", "Event", "EventDetector", "ProgressBar", "find_events"]
 
 
 class RowLayout(NamedTuple):
     """Where a recorder keeps its rows, for the compiled loop (:meth:`Observer.row_layout`)."""
 
-    sources: List[tuple]  # (address of a slave's output array, the block of its rows), every array whole
+    # (address of a slave's output array or of one of its values, address of its place in row 0 of a block,
+    # bytes copied per row, bytes from a row of the block to the next)
+    sources: List[tuple]
     columns: List[tuple]  # (block, column index, FMI type), in CSV order after the time
     ticks: np.ndarray  # the tick of each row, int64
+    kept: tuple  # (start, every, stop): the ticks recorded are start + k every, and stop
+
+
+class Watch:
+    """One Boolean output followed after every tick: its value and its changes so far (ticks of the first and last).
+
+    ``address`` and ``size`` locate it in its slave's output array (an FMI 2.0
+    Boolean is an int, an FMI 3.0 one a byte).  :meth:`follow` updates it in
+    Python; the compiled loop updates it in C, the same way (:mod:`cosim.compiled`).
+    """
+
+    __slots__ = ("name", "values", "index", "address", "size", "initial", "value", "changes", "first_tick",
+                 "last_tick")
+
+    def __init__(self, name: str, values, index: int):
+        self.name, self.values, self.index = name, values, index
+        self.size = ctypes.sizeof(values._type_)
+        self.address = ctypes.addressof(values) + index * self.size
+        self.initial = self.value = bool(values[index])
+        self.changes = self.first_tick = self.last_tick = 0
+
+    def follow(self, tick: int) -> None:
+        """The system has stepped to ``tick``: count a change of the value."""
+        value = bool(self.values[self.index])
+        if value != self.value:
+            if not self.changes:
+                self.first_tick = tick
+            self.changes, self.last_tick, self.value = self.changes + 1, tick, value
 
 
 class Observer:
@@ -60,15 +91,25 @@ class Observer:
         return tick + 1
 
     def row_layout(self) -> Optional[RowLayout]:
-        """The arrays a compiled loop may fill at every tick in place of :meth:`step_complete`; None (the default).
+        """The arrays a compiled loop may fill in place of :meth:`step_complete`; None (the default).
 
-        An observer that offers them is a recorder of every output at every
-        tick (:class:`cosim.recorder.Recorder`): the compiled loop copies each
-        source array into its block row after row, writes the tick, streams
+        An observer that offers them is a recorder
+        (:class:`cosim.recorder.Recorder`): at each tick it keeps, the compiled
+        loop copies each source into its block row after row, writes the tick, streams
         the row to ``stream_fileno()`` when it is not -1, and counts the rows
         with ``extend(rows)`` from ``row_count``.
         """
         return None
+
+    def watches(self) -> List[Watch]:
+        """The Boolean outputs a compiled loop may follow at every tick in place of :meth:`step_complete`; none.
+
+        Read after :meth:`initialized`.  An observer whose watches a compiled
+        loop takes gets no :meth:`step_complete` calls: it reads its
+        :class:`Watch` objects, updated in place, when the run ends.  Without
+        a compiled loop it is called as any other and follows them itself.
+        """
+        return []
 
     def finished(self, system, tick: int) -> None:
         """The run ended normally at ``tick``; the FMUs are not terminated yet."""
@@ -137,7 +178,8 @@ class EventDetector(Observer):
 
     From the recorder's rows when it records every output at every tick (the
     default, and a resumed run then reports the events before the checkpoint
-    too); otherwise it follows the outputs themselves after every step, so that
+    too); otherwise it follows the outputs themselves after every step (its
+    :meth:`watches`, in C when the compiled loop runs), so that
     ``--output-variables`` and ``--output-interval`` lose no event (a resumed
     run reports those after its checkpoint).
     """
@@ -146,7 +188,7 @@ class EventDetector(Observer):
         self.recorder = recorder
         self.columns = [name for name in recorder.boolean_columns if name in set(columns)]
         self._wanted = list(columns)
-        self._live: List[list] = []  # [name, values, index, initial, first time, changes, last time, now]
+        self._live: List[Watch] = []
         self.events: List[Event] = []
 
     def initialized(self, system, tick: int) -> None:
@@ -157,28 +199,25 @@ class EventDetector(Observer):
             slave = system.slaves.get(component)
             port = slave.outputs.ports.get(variable) if slave is not None else None
             if port is not None and port.type == "Boolean":
-                values = slave.outputs.values["Boolean"]
-                value = bool(values[port.index])
-                self._live.append([name, values, port.index, value, 0.0, 0, 0.0, value])
+                self._live.append(Watch(name, slave.outputs.values["Boolean"], port.index))
+
+    def watches(self) -> List[Watch]:
+        return self._live
 
     def next_call(self, tick: int) -> Optional[int]:
         return tick + 1 if self._live else None  # from the recorder's rows when it has them all
 
     def step_complete(self, system, tick: int) -> None:
-        for entry in self._live:
-            value = bool(entry[1][entry[2]])
-            if value != entry[7]:
-                time = tick * self.recorder.base_step
-                if not entry[5]:
-                    entry[4] = time
-                entry[5], entry[6], entry[7] = entry[5] + 1, time, value
+        for watch in self._live:
+            watch.follow(tick)
 
     def finished(self, system, tick: int) -> None:
         if self.recorder.complete:
             self.events = find_events(self.recorder.result(), self.columns)
         else:
-            self.events = [Event(name, initial, first, changes, last)
-                           for name, _, _, initial, first, changes, last, _ in self._live if changes]
+            step = self.recorder.base_step
+            self.events = [Event(watch.name, watch.initial, watch.first_tick * step, watch.changes,
+                                 watch.last_tick * step) for watch in self._live if watch.changes]
 
 
 class ProgressBar(Observer):

@@ -118,14 +118,17 @@ class Recorder(Observer):
     # the compiled loop (cosim.compiled) records and streams rows itself, into the same arrays and file
 
     def row_layout(self) -> Optional[RowLayout]:
-        """The arrays of a :attr:`complete` recorder, for the compiled loop to fill; None when it is not complete."""
-        if not self.complete:
-            return None
-        sources = [(view.ctypes.data, block) for view, block in self._sources]
+        """What the compiled loop copies into the rows at the ticks the recorder keeps (:meth:`due`)."""
+        # a whole output array in one copy, a chosen value of one in a copy of its own
+        sources = [(view.ctypes.data, block.ctypes.data, block.strides[0], block.strides[0])
+                   for view, block in self._sources]
+        sources += [(view.ctypes.data + index * view.itemsize, block.ctypes.data + column * block.itemsize,
+                     block.itemsize, block.strides[0])
+                    for view, block, indices in self._picks for column, index in enumerate(indices.tolist())]
         kinds = {np.dtype(np.float64): "Real", np.dtype(np.int32): "Integer"}
         columns = [(block, index, "Boolean" if boolean else kinds[block.dtype])
                    for block, index, boolean in self._row_cells]
-        return RowLayout(sources, columns, self._ticks)
+        return RowLayout(sources, columns, self._ticks, (self.start_tick, self.every, self.stop_tick))
 
     @property
     def row_count(self) -> int:

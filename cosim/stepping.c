@@ -7,8 +7,9 @@
  * (or their FMI 3.0 forms, fmi3SetFloat64... with nValues, and fmi3DoStep, as the member's version says)
  * through the FMU's own function pointers as fmpy resolved them, or its outgoing connections
  * copied value by value between the same arrays the Python master uses; then, as
- * cosim/recorder.py does, one recorded row (a copy of every output array) and, when the run
- * streams, that row as one CSV line written to the file before the next step.  The arithmetic
+ * cosim/recorder.py does, one recorded row (a copy of the recorded outputs) and, when the run
+ * streams, that row as one CSV line written to the file before the next step, and the changes of the
+ * Boolean outputs cosim/observers.py's EventDetector follows.  The arithmetic
  * of time is the Python master's, time = (double)tick * base_step, so the results are the same bits.
  *
  * The structs below are mirrored by ctypes in cosim/compiled.py; cosim_layout() gives their
@@ -82,10 +83,21 @@ typedef struct {
 } Operation;
 
 typedef struct {
-    const void *source; /* an output array of a slave */
-    char *block;        /* the recorder's block of that array, one row per tick */
-    size_t size;        /* bytes per row */
+    const void *source; /* an output array of a slave, or one value of it */
+    char *block;        /* where row 0 of it is in the recorder's block */
+    size_t size;        /* bytes copied per row */
+    size_t stride;      /* bytes from a row of the block to the next: size for a whole array */
 } Record;
+
+/* a Boolean output followed after every tick, as the Python master's EventDetector follows it */
+typedef struct {
+    const void *source;
+    size_t size;          /* of the value: an FMI 2.0 Boolean is an int, an FMI 3.0 one a byte */
+    int value;            /* after the last tick */
+    long long changes;    /* since the watch began */
+    long long first_tick; /* of the first change, and of the last */
+    long long last_tick;
+} Watch;
 
 typedef struct {
     const char *block;
@@ -103,12 +115,17 @@ typedef struct {
     double base_step;
     size_t record_count;
     const Record *records;
-    long long *ticks; /* the recorder's ticks, one per row */
+    long long *ticks; /* the recorder's ticks, one per row; NULL: the loop records nothing */
+    long long record_start; /* the ticks recorded: record_start + k record_every, and record_stop */
+    long long record_every;
+    long long record_stop;
     int fd;           /* the CSV being streamed, or -1 */
     size_t column_count;
     const Column *columns;
     char *line;
     size_t line_size; /* at least 32 bytes per column and the time */
+    size_t watch_count;
+    Watch *watches;
     /* why the loop stopped early: the operation (or NOT_FAILED, WRITE_FAILED), which of its calls,
      * and the FMI status (errno for a write) */
     long long failed_operation;
@@ -135,13 +152,16 @@ static const Layout LAYOUT[] = {
     MEMBER(Member, copy_count), MEMBER(Member, copies), MEMBER(Member, time), MEMBER(Member, due),
     MEMBER(Member, version),
     STRUCT(Operation), MEMBER(Operation, action), MEMBER(Operation, member),
-    STRUCT(Record), MEMBER(Record, source), MEMBER(Record, block), MEMBER(Record, size),
+    STRUCT(Record), MEMBER(Record, source), MEMBER(Record, block), MEMBER(Record, size), MEMBER(Record, stride),
+    STRUCT(Watch), MEMBER(Watch, source), MEMBER(Watch, size), MEMBER(Watch, value), MEMBER(Watch, changes),
+    MEMBER(Watch, first_tick), MEMBER(Watch, last_tick),
     STRUCT(Column), MEMBER(Column, block), MEMBER(Column, row_size), MEMBER(Column, offset), MEMBER(Column, kind),
     MEMBER(Column, size),
     STRUCT(Plan), MEMBER(Plan, member_count), MEMBER(Plan, members), MEMBER(Plan, operation_count),
     MEMBER(Plan, operations), MEMBER(Plan, base_step), MEMBER(Plan, record_count), MEMBER(Plan, records),
-    MEMBER(Plan, ticks), MEMBER(Plan, fd), MEMBER(Plan, column_count), MEMBER(Plan, columns), MEMBER(Plan, line),
-    MEMBER(Plan, line_size), MEMBER(Plan, failed_operation), MEMBER(Plan, failed_call),
+    MEMBER(Plan, ticks), MEMBER(Plan, record_start), MEMBER(Plan, record_every), MEMBER(Plan, record_stop),
+    MEMBER(Plan, fd), MEMBER(Plan, column_count), MEMBER(Plan, columns), MEMBER(Plan, line),
+    MEMBER(Plan, line_size), MEMBER(Plan, watch_count), MEMBER(Plan, watches), MEMBER(Plan, failed_operation), MEMBER(Plan, failed_call),
     MEMBER(Plan, failed_status),
     CODE(SET_INPUTS), CODE(DO_STEP), CODE(GET_OUTPUTS), CODE(TRANSFER), CODE(NOT_FAILED), CODE(WRITE_FAILED),
     CODE(REAL), CODE(INTEGER), CODE(BOOLEAN), CODE(STEP_TERMINATED), CODE(STEP_RETURNED_EARLY),
@@ -492,16 +512,34 @@ static void record(Plan *plan, size_t row, long long tick)
 {
     plan->ticks[row] = tick;
     for (size_t i = 0; i < plan->record_count; ++i)
-        memcpy(plan->records[i].block + row * plan->records[i].size, plan->records[i].source,
+        memcpy(plan->records[i].block + row * plan->records[i].stride, plan->records[i].source,
                plan->records[i].size);
 }
 
-/* Steps ticks first_tick .. stop_tick - 1, recording tick + 1 of each in row, row + 1, ...
+static void watch(Plan *plan, long long tick)
+{
+    for (size_t i = 0; i < plan->watch_count; ++i) {
+        Watch *watch = &plan->watches[i];
+        int value = watch->size == 1 ? *(const unsigned char *)watch->source != 0
+                                     : *(const int *)watch->source != 0;
+        if (value != watch->value) {
+            if (watch->changes == 0)
+                watch->first_tick = tick;
+            watch->changes += 1;
+            watch->last_tick = tick;
+            watch->value = value;
+        }
+    }
+}
+
+/* Steps ticks first_tick .. stop_tick - 1, recording tick + 1 of each the recorder keeps in row, row + 1, ...
+ * (with no recorder, ticks NULL, none), then the watched Booleans' changes at tick + 1.
  * Returns the number of rows recorded; plan->failed_operation is NOT_FAILED, or why the loop
  * stopped early (an FMI call that failed, a row that could not be written) with plan->failed_*. */
 EXPORTED long long cosim_step(Plan *plan, long long first_tick, long long stop_tick, long long row)
 {
     plan->failed_operation = NOT_FAILED;
+    long long recorded = 0;
     for (long long tick = first_tick; tick < stop_tick; ++tick) {
         double time = (double)tick * plan->base_step;
         for (size_t i = 0; i < plan->member_count; ++i)
@@ -509,12 +547,17 @@ EXPORTED long long cosim_step(Plan *plan, long long first_tick, long long stop_t
         for (size_t i = 0; i < plan->operation_count; ++i) {
             Member *member = &plan->members[plan->operations[i].member];
             if (member->due && !execute(plan, i, member, time))
-                return tick - first_tick;
+                return recorded;
         }
-        size_t done = (size_t)(row + (tick - first_tick));
-        record(plan, done, tick + 1);
-        if (plan->fd >= 0 && !write_row(plan, done))
-            return tick - first_tick + 1; /* recorded, not written: as the Python recorder's sample */
+        long long reached = tick + 1;
+        if (plan->ticks != NULL && ((reached - plan->record_start) % plan->record_every == 0
+                                    || reached == plan->record_stop)) { /* as Recorder.due */
+            record(plan, (size_t)(row + recorded), reached);
+            recorded += 1;
+            if (plan->fd >= 0 && !write_row(plan, (size_t)(row + recorded - 1)))
+                return recorded; /* recorded, not written: as the Python recorder's sample */
+        }
+        watch(plan, reached);
     }
-    return stop_tick - first_tick;
+    return recorded;
 }

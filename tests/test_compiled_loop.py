@@ -188,19 +188,51 @@ def test_observers_are_called_at_the_same_ticks_with_the_same_values_from_both_l
     assert [tick for tick, _ in seen] == list(range(1, 61) if period is None else range(7, 61, 7))
 
 
-def test_a_recorder_of_some_outputs_at_some_ticks_is_an_observer_between_compiled_steps(ssp_path, monkeypatch):
-    """It offers no row layout: C steps, and stops after every step for the event detector, which then follows the
-    Boolean outputs itself; the recorder keeps every tenth tick."""
+@pytest.mark.parametrize("recorded", [
+    dict(outputs=["vehicle.attitude", "sensor.in_range"]),
+    dict(output_interval=0.5),
+    dict(output_interval=0.35, outputs=["table.saturated", "vehicle.attitude", "controller.command"]),
+    dict(output_interval=0.15, stop_time=19.95),  # the last tick is no multiple of the interval: kept too
+], ids=["some outputs", "every tenth tick", "some outputs at some ticks", "a last tick between"])
+def test_a_recorder_of_some_outputs_or_ticks_and_the_events_run_in_c_with_the_same_bytes(ssp_path, tmp_path,
+                                                                                            monkeypatch, recorded):
+    """The recorder's chosen values and ticks are copied in C, and the event detector's Booleans followed there:
+    C runs on to the interruption check's ticks (64), not one tick at a time; the same rows, CSV, checkpoint and
+    events as the Python loop (a disturbance and an initial rate make the Booleans change)."""
     calls = []
     original = compiled.CompiledLoop.run
     monkeypatch.setattr(compiled.CompiledLoop, "run", lambda self, a, b: calls.append(b - a) or original(self, a, b))
-    fast, slow = _both(monkeypatch, ssp_path=ssp_path, stop_time=20.0, output_interval=0.5,
-                       outputs=["vehicle.attitude", "sensor.in_range"],
-                       parameters={"vehicle.initial_rate": 0.05})
-    assert calls and max(calls) == 1
-    assert _same(fast.data, slow.data) and len(fast.data) == 41
-    assert fast.data.dtype.names == ("time", "vehicle.attitude", "sensor.in_range")
-    assert [str(e) for e in fast.events] == [str(e) for e in slow.events] and fast.events
+    options = dict(dict(stop_time=20.0, parameters={"vehicle.initial_rate": 0.05,
+                                                    "vehicle.disturbance_torque_psd": 1e-9}), **recorded)
+    runs = {}
+    for loop in ("compiled", "python"):
+        monkeypatch.setenv("COSIM_LOOP", loop)
+        out = tmp_path / loop
+        result = simulate(ssp_path, output=out / "run.csv", checkpoint=out / "run.ckpt", checkpoint_every=7.0,
+                          **options)
+        runs[loop] = (result.data, [str(event) for event in result.events], (out / "run.csv").read_bytes(),
+                      (out / "run.ckpt").read_bytes())
+    assert calls and max(calls) == 64  # the compiled loop ran, to the interruption check's ticks
+    (fast, fast_events, *fast_files), (slow, slow_events, *slow_files) = runs["compiled"], runs["python"]
+    assert _same(fast, slow) and fast_files == slow_files and fast_events == slow_events and fast_events
+    interval, stop = options.get("output_interval", 0.05), options["stop_time"]
+    assert len(fast) == int(stop / interval + 1e-9) + 1 + (abs(stop / interval - round(stop / interval)) > 1e-9)
+    assert set(fast.dtype.names) == {"time", *options.get("outputs", fast.dtype.names)}  # in the system's order
+
+
+@pytest.mark.parametrize("recorded", [dict(outputs=["vehicle.attitude"]), dict(output_interval=0.25)],
+                         ids=["some outputs", "some ticks"])
+def test_an_fmu_failure_keeps_the_same_rows_of_a_chosen_recording_from_both_loops(ssp_path, tmp_path, monkeypatch,
+                                                                                    recorded):
+    errors = {}
+    for loop in ("compiled", "python"):
+        monkeypatch.setenv("COSIM_LOOP", loop)
+        with pytest.raises(CosimError, match="controller: doStep failed at t = 16.5 s") as raised:  # it diverges
+            simulate(ssp_path, stop_time=20.0, parameters={"controller.time_constant": 2.0},
+                     output=tmp_path / loop / "run.csv", **recorded)
+        errors[loop] = (str(raised.value), (tmp_path / loop / "run.csv.partial").read_bytes())
+    assert errors["compiled"] == errors["python"]
+    assert errors["compiled"][1].count(b"\n") > 2  # it failed after some rows
 
 
 def test_the_c_formatter_writes_every_double_as_python_repr_writes_it():
