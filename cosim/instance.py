@@ -55,6 +55,42 @@ def _fmi2_logger(environment, instance, status, category, message):
 _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_logger)
 
 
+#: the ctypes signatures fmpy derives for each FMI function of a class: (argnames, argtypes, restype) by name
+_SIGNATURES: Dict[type, Dict[str, tuple]] = {}
+
+
+class _SignaturesOnce:
+    """fmpy's FMU class, its FMI functions' ctypes signatures derived once per process rather than per instance.
+
+    fmpy's ``_loadFunctions`` reads them off its methods' annotations with
+    ``inspect.signature`` at each instantiation (5 ms of the 7 a laboratory
+    FMU's setup takes); they depend on the class alone.  The first instance of a
+    class runs fmpy's own and keeps what it set; the others set the same on
+    their library's functions.  The class names start with fmpy's (``FMU2``,
+    ``FMU3``): fmpy picks the functions' prefix from its class's name.
+    """
+
+    def _loadFunctions(self) -> None:
+        known = _SIGNATURES.get(type(self))
+        if known is None:
+            super()._loadFunctions()
+            _SIGNATURES[type(self)] = {name: (function.argnames, function.argtypes, function.restype)
+                                       for name, function in self._functions.items()}
+            return
+        for name, (argnames, argtypes, restype) in known.items():
+            function = getattr(self.dll, name)  # AttributeError for a missing function, as fmpy's own
+            function.argnames, function.argtypes, function.restype = argnames, argtypes, restype
+            self._functions[name] = function
+
+
+class FMU2CachedSlave(_SignaturesOnce, FMU2Slave):
+    """fmpy's :class:`~fmpy.fmi2.FMU2Slave` with :class:`_SignaturesOnce`."""
+
+
+class FMU3CachedSlave(_SignaturesOnce, FMU3Slave):
+    """fmpy's :class:`~fmpy.fmi3.FMU3Slave` with :class:`_SignaturesOnce`."""
+
+
 def unit(variable) -> Optional[str]:
     """The unit of an fmpy model variable: its own, else its declared type's."""
     return variable.declaredType.unit if variable.unit is None and variable.declaredType else variable.unit
@@ -89,12 +125,12 @@ class FmiVersion:
         return f"fmi{self.number}"
 
 
-FMI2 = FmiVersion(2, FMU2Slave, platform, {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean",
+FMI2 = FmiVersion(2, FMU2CachedSlave, platform, {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean",
                                            "String": "String"},
                   {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}, False,
                   lambda description: description.guid,
                   ("getFMUstate", "setFMUstate", "freeFMUstate", "serializeFMUstate", "deSerializeFMUstate"))
-FMI3 = FmiVersion(3, FMU3Slave, platform_tuple, {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
+FMI3 = FmiVersion(3, FMU3CachedSlave, platform_tuple, {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean",
                                                  "String": "String"},
                   {"Real": fmi3Float64, "Integer": fmi3Int32, "Boolean": fmi3Boolean}, True,
                   lambda description: description.instantiationToken,
