@@ -33,6 +33,7 @@ __all__ = ["PARTS", "PEERS", "REFERENCE", "ROUND_OFF", "SLOW", "compare_peers", 
 PEERS = {
     "master": "our master (compiled loop, Gauss-Seidel)",
     "lean_floor": "the four models in a plain loop, no FMI, the attitude alone recorded: the floor",
+    "master_attitude": "our master, the attitude alone recorded, as the floor records",
     "master_multirate": "our master, the controller stepping every 0.5 s",
     "master_python_loop": "our master, Python loop (the fallback without gcc)",
     "master_jacobi": "our master (compiled loop, Jacobi)",
@@ -212,6 +213,7 @@ def compare_peers(ssp_path, repetitions: int, stop_time: float, step_size: float
     runners: Dict[str, Callable[[], object]] = {
         "master": _ours(ssp_path, stop_time, step_size),
         "lean_floor": _lean_floor(parameters, stop_time, step_size),
+        "master_attitude": _ours(ssp_path, stop_time, step_size, outputs=["vehicle.attitude"]),
         "master_multirate": _ours(ssp_path, stop_time, step_size, component_steps={"controller": 0.5}),
         "master_python_loop": _python_loop(ssp_path, stop_time, step_size),
         "master_jacobi": _ours(ssp_path, stop_time, step_size, algorithm="jacobi"),

@@ -77,6 +77,8 @@ def targets(results: dict) -> List[Dict[str, object]]:
     add("our Gauss-Seidel run / the lean floor's, whole run", peer_ratio(peers, "master", "lean_floor"), 1.2)
     add("our Gauss-Seidel stepping / the lean floor's stepping",
         peer_ratio(peers, "master", "lean_floor", "step_runs"), 1.2)
+    add("our Gauss-Seidel run recording the attitude alone, as the floor does / the lean floor's, whole run",
+        peer_ratio(peers, "master_attitude", "lean_floor"))
     add("our Jacobi run / Ecos's (Jacobi), one core, whole run", peer_ratio(peers, "master_jacobi", "ecos_one_core"),
         0.8)
     add("our Jacobi stepping / Ecos's stepping, one core",

@@ -30,7 +30,7 @@ def test_quick_benchmark_runs_every_peer_or_says_why(ssp_path, tmp_path, capsys)
         if ran:  # every peer's parts: setup, stepping and what follows make up its whole
             assert 0 < entry["step"] < entry["median"] and entry["load_init"] > 0, key
             assert sum(entry[part] for part in PARTS) == pytest.approx(entry["median"]), key
-    for key in ("lean_floor", "master_multirate", "master_python_loop"):  # the same trajectory as ours
+    for key in ("lean_floor", "master_attitude", "master_multirate", "master_python_loop"):  # ours, bit for bit
         assert results["peers"][key]["trajectory"]["same"], key
     check = results["ecos_check"]
     assert "skipped" in check or (check["steps"] == 400 and not check["differing_steps_with_ecos_parameters"])
