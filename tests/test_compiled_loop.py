@@ -5,6 +5,7 @@ import fractions
 import math
 import random
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -218,6 +219,14 @@ def test_a_recorder_of_some_outputs_or_ticks_and_the_events_run_in_c_with_the_sa
     interval, stop = options.get("output_interval", 0.05), options["stop_time"]
     assert len(fast) == int(stop / interval + 1e-9) + 1 + (abs(stop / interval - round(stop / interval)) > 1e-9)
     assert set(fast.dtype.names) == {"time", *options.get("outputs", fast.dtype.names)}  # in the system's order
+
+
+def test_the_fmi3_twins_one_byte_booleans_are_followed_in_c_as_in_python(ssp_path, monkeypatch):
+    fast, slow = _both(monkeypatch, ssp_path=Path(ssp_path).parent / "tethered_pointing_fmi3.ssp", stop_time=20.0,
+                       output_interval=0.5, outputs=["vehicle.attitude", "table.moving"],
+                       parameters={"vehicle.initial_rate": 0.05, "vehicle.disturbance_torque_psd": 1e-9})
+    assert _same(fast.data, slow.data) and len(fast.data) == 41
+    assert [str(e) for e in fast.events] == [str(e) for e in slow.events] and len(fast.events) == 3
 
 
 @pytest.mark.parametrize("recorded", [dict(outputs=["vehicle.attitude"]), dict(output_interval=0.25)],
