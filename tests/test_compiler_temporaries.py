@@ -25,6 +25,15 @@ def test_a_program_run_owned_has_the_process_folder_as_its_temporary_directory()
     assert completed.stdout == str(scratch.process_folder())
 
 
+def _compiler_files(folder: Path) -> list:
+    """The compiler's temporaries under ``folder``, read again when the build removes a folder while it is read."""
+    while True:
+        try:
+            return list(folder.rglob("cc*.*"))
+        except FileNotFoundError:
+            continue
+
+
 @pytest.mark.slow
 def test_a_build_sigkilled_while_compiling_leaves_no_compiler_file_after_the_next_process(ssp_path, tmp_path):
     temporary = Path(tempfile.mkdtemp(prefix="k", dir="/tmp"))
@@ -36,9 +45,9 @@ def test_a_build_sigkilled_while_compiling_leaves_no_compiler_file_after_the_nex
                                  env=environment, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 120
         # killed once the compiler has written a temporary file (its assembler's input)
-        while not list(temporary.rglob("cc*.*")) and child.poll() is None and time.monotonic() < deadline:
+        while not _compiler_files(temporary) and child.poll() is None and time.monotonic() < deadline:
             time.sleep(0.005)
-        made = list(temporary.rglob("cc*.*"))
+        made = _compiler_files(temporary)
         child.send_signal(signal.SIGKILL)
         child.wait()
         assert made, "the build never wrote a compiler temporary"
