@@ -278,7 +278,8 @@ class CompiledLoop:
     def _failed(self):
         plan = self._plan
         if plan.failed_operation == _WRITE_FAILED:
-            raise OSError(plan.failed_status, os.strerror(plan.failed_status), str(self._recorder.stream_path))
+            # no file name, as the Python recorder's failed write: the run names the .partial it was writing
+            raise OSError(plan.failed_status, os.strerror(plan.failed_status))
         action, name = self._operations[plan.failed_operation]
         position = self._index[name]
         slave = self._slaves[position]

@@ -4,6 +4,8 @@ import decimal
 import fractions
 import math
 import random
+import resource
+import signal
 import struct
 from pathlib import Path
 
@@ -242,6 +244,46 @@ def test_an_fmu_failure_keeps_the_same_rows_of_a_chosen_recording_from_both_loop
         errors[loop] = (str(raised.value), (tmp_path / loop / "run.csv.partial").read_bytes())
     assert errors["compiled"] == errors["python"]
     assert errors["compiled"][1].count(b"\n") > 2  # it failed after some rows
+
+
+class _FileSizeLimit(Observer):
+    """Limits the size of the files the process writes once the run is set up (the SSP is unpacked by then)."""
+
+    def __init__(self, size):
+        self.size = size
+
+    def initialized(self, system, tick):
+        resource.setrlimit(resource.RLIMIT_FSIZE, (self.size, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+
+    def next_call(self, tick):
+        return None
+
+
+@pytest.mark.parametrize("recorded", [{}, dict(output_interval=0.15), dict(outputs=["vehicle.attitude"])],
+                         ids=["every output", "some ticks", "some outputs"])
+def test_a_csv_write_that_fails_names_the_partial_file_from_both_loops(ssp_path, tmp_path, monkeypatch, recorded):
+    """A write past the file-size limit (EFBIG) is the same error from both loops, naming the .partial written."""
+    assert compiled.unavailable_reason() is None  # compiled before the limit, which gcc's output would meet
+    calls = []
+    original = compiled.CompiledLoop.run
+    monkeypatch.setattr(compiled.CompiledLoop, "run", lambda self, a, b: calls.append(b - a) or original(self, a, b))
+    limits = resource.getrlimit(resource.RLIMIT_FSIZE)
+    handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails with EFBIG instead of a signal
+    errors = {}
+    try:
+        for loop in ("compiled", "python"):
+            monkeypatch.setenv("COSIM_LOOP", loop)
+            with pytest.raises(CosimError) as raised:
+                simulate(ssp_path, stop_time=20.0, output=tmp_path / loop / "run.csv",
+                         observers=[_FileSizeLimit(3000)], **recorded)
+            resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+            errors[loop] = (str(raised.value).replace(loop, "LOOP"), (tmp_path / loop / "run.csv.partial").read_bytes())
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+        signal.signal(signal.SIGXFSZ, handler)
+    assert calls  # the compiled loop ran, and met the limit
+    assert errors["compiled"] == errors["python"]
+    assert "run.csv.partial: File too large" in errors["compiled"][0] and errors["compiled"][1]
 
 
 def test_the_c_formatter_writes_every_double_as_python_repr_writes_it():
