@@ -1,6 +1,7 @@
 """Shared fixtures: the FMUs and the SSP are built once per test session into a temporary folder, with a private
 cache; the venvs with only fmpy are made once per session too, and shared."""
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -19,6 +20,16 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if any(name in item.fixturenames for name in FRESH_VENV_FIXTURES):
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def default_interrupt_handler():
+    """Python's own SIGINT handler for the session, as a terminal gives it: a suite started in the background by a
+    shell without job control (``pytest &`` in a script) inherits SIGINT ignored, and so do the hosts it starts, where
+    the interruption tests' Ctrl-C would then never arrive."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 @pytest.fixture(scope="session", autouse=True)
