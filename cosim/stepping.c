@@ -161,8 +161,8 @@ static const Layout LAYOUT[] = {
     MEMBER(Plan, operations), MEMBER(Plan, base_step), MEMBER(Plan, record_count), MEMBER(Plan, records),
     MEMBER(Plan, ticks), MEMBER(Plan, record_start), MEMBER(Plan, record_every), MEMBER(Plan, record_stop),
     MEMBER(Plan, fd), MEMBER(Plan, column_count), MEMBER(Plan, columns), MEMBER(Plan, line),
-    MEMBER(Plan, line_size), MEMBER(Plan, watch_count), MEMBER(Plan, watches), MEMBER(Plan, failed_operation), MEMBER(Plan, failed_call),
-    MEMBER(Plan, failed_status),
+    MEMBER(Plan, line_size), MEMBER(Plan, watch_count), MEMBER(Plan, watches), MEMBER(Plan, failed_operation),
+    MEMBER(Plan, failed_call), MEMBER(Plan, failed_status),
     CODE(SET_INPUTS), CODE(DO_STEP), CODE(GET_OUTPUTS), CODE(TRANSFER), CODE(NOT_FAILED), CODE(WRITE_FAILED),
     CODE(REAL), CODE(INTEGER), CODE(BOOLEAN), CODE(STEP_TERMINATED), CODE(STEP_RETURNED_EARLY),
 };
