@@ -55,10 +55,11 @@ class Execution:
             for observer in observers:
                 observer.initialized(system, first_tick)
             recorded = next((observer for observer in observers if observer.row_layout() is not None), None)
-            watching = [observer for observer in observers if observer is not recorded and observer.watches()]
+            # each observer asked once; a list, not a dict: an observer need not be hashable
+            watched = [(observer, observer.watches()) for observer in observers if observer is not recorded]
+            watching = [observer for observer, watches in watched if watches]
             plan = self.algorithm.plan  # None: an algorithm that is no plan, stepped in Python by its step
-            loop = compiled_loop(plan, system, recorded, [watch for observer in watching
-                                                          for watch in observer.watches()]) \
+            loop = compiled_loop(plan, system, recorded, [watch for _, watches in watched for watch in watches]) \
                 if plan is not None else None
             started = time.perf_counter()
             if loop is not None:
